@@ -1,0 +1,23 @@
+# Two commands set up and run everything on a fresh machine: `make demo` and `make test`.
+VENV := .venv
+PY := $(VENV)/bin/python
+
+.PHONY: bootstrap demo test schemas bench clean
+
+bootstrap:
+	@bash scripts/bootstrap.sh
+
+demo: bootstrap
+	$(VENV)/bin/mcdp run configs/quickstart.yaml
+
+test: bootstrap
+	$(PY) -m pytest -q
+
+schemas: bootstrap
+	$(PY) -m schemas.export
+
+bench: bootstrap
+	$(PY) benchmarks/render_throughput.py --quick
+
+clean:
+	rm -rf runs .pytest_cache

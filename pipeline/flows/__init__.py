@@ -1,0 +1,1 @@
+"""Prefect flows: thin compositions of the stages; the only place that imports prefect."""

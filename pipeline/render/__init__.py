@@ -1,0 +1,1 @@
+"""Rendering: variant selection, the feature integrator and the progressive spp ladder."""

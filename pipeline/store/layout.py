@@ -1,0 +1,126 @@
+"""Zarr v3 layout of a dataset store (documented in docs/dataset-format.md).
+
+    dataset.zarr/                 attrs: format, fingerprint, spec, render, variant, versions, ...
+      items/000017/               attrs: perturbation, split, seeds, timings, nonfinite, ladder,
+                                         reference, status ("complete" is written last)
+        A/<buffer> (L, H, W, C)   float32; L ladder rungs; one shard per array
+        B/<buffer>
+        reference/color (H, W, 3) float32
+
+Every item is its own group of arrays, each array a single shard: one writer owns an item
+whole, so concurrent workers never touch the same storage object. Readers only see items whose
+``status`` is ``complete``; re-writing an item first deletes whatever a dead writer left.
+"""
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import zarr
+from zarr.codecs import BloscCodec
+
+from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
+
+FORMAT = "mcdp-dataset/1"
+COMPLETE = "complete"
+_COMPRESSORS = (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)
+
+
+class StoreError(RuntimeError):
+    """A store that cannot be used as asked (missing, wrong format, different spec)."""
+
+
+def _item_key(index: int) -> str:
+    return f"items/{index:06d}"
+
+
+class DatasetStore:
+    """A dataset store at ``path`` (a local path or any URL zarr accepts)."""
+
+    def __init__(self, path: str):
+        self.path = str(path)
+        try:
+            self._root = zarr.open_group(self.path, mode="r+")
+        except FileNotFoundError:
+            raise StoreError(f"no dataset store at {self.path!r}; run `mcdp run CONFIG` to create one") from None
+        if self._root.attrs.get("format") != FORMAT:
+            raise StoreError(f"{self.path!r} is not an mcdp dataset store (attrs.format != {FORMAT!r})")
+
+    @classmethod
+    def create(cls, path: str, attrs: dict[str, Any]) -> "DatasetStore":
+        """Create the store with dataset ``attrs`` (must hold a ``fingerprint``), or open an
+        existing one made from the same fingerprint; a different one is an error."""
+        try:
+            root = zarr.open_group(str(path), mode="r")
+            existing = root.attrs.get("fingerprint")
+            if existing != attrs["fingerprint"]:
+                raise StoreError(
+                    f"store {path!r} was made from a different spec/render settings "
+                    f"(fingerprint {existing} != {attrs['fingerprint']}); use another path or delete it")
+        except (FileNotFoundError, zarr.errors.GroupNotFoundError):
+            root = zarr.open_group(str(path), mode="w", attributes={"format": FORMAT, **attrs})
+            root.require_group("items")
+        return cls(path)
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        return dict(self._root.attrs)
+
+    def item_indices(self) -> list[int]:
+        """Indices of every item group present, complete or not."""
+        if "items" not in self._root:
+            return []
+        return sorted(int(k) for k in self._root["items"].group_keys())
+
+    def item_attrs(self, index: int) -> dict[str, Any] | None:
+        """The item's attributes, or None when absent or unreadable (a dead writer's leftover)."""
+        try:
+            return dict(zarr.open_group(self.path, path=_item_key(index), mode="r").attrs)
+        except (FileNotFoundError, KeyError, json.JSONDecodeError, zarr.errors.GroupNotFoundError):
+            return None
+
+    def is_complete(self, index: int) -> bool:
+        attrs = self.item_attrs(index)
+        return attrs is not None and attrs.get("status") == COMPLETE
+
+    def complete_items(self, split: str | None = None) -> list[int]:
+        """Complete items, optionally only those of ``split`` ('train' or 'validation')."""
+        out = []
+        for i in self.item_indices():
+            a = self.item_attrs(i)
+            if a is not None and a.get("status") == COMPLETE and (split is None or a.get("split") == split):
+                out.append(i)
+        return out
+
+    def write_item(self, index: int, halves: dict[str, dict[str, np.ndarray]],
+                   reference: np.ndarray | None, attrs: dict[str, Any]) -> None:
+        """Write one item whole: arrays first, then attrs with ``status: complete``.
+        ``halves['A'|'B'][name]`` are (L, H, W, C) float32; ``reference`` (H, W, 3)."""
+        group = zarr.open_group(self.path, path=_item_key(index), mode="w")  # drops leftovers
+        for half, bufs in halves.items():
+            for name in buffer_names():
+                self._write_array(group, f"{half}/{name}", bufs[name])
+        if reference is not None:
+            self._write_array(group, "reference/color", reference)
+        group.attrs.update({**attrs, "status": COMPLETE})
+
+    @staticmethod
+    def _write_array(group: zarr.Group, name: str, data: np.ndarray) -> None:
+        data = np.ascontiguousarray(data, dtype=np.float32)
+        chunks = (1, *data.shape[1:]) if data.ndim == 4 else data.shape
+        group.create_array(name, data=data, chunks=chunks, shards=data.shape,
+                           compressors=_COMPRESSORS, overwrite=True)
+
+    def read_item(self, index: int) -> Item:
+        """Load a complete item into memory."""
+        attrs = self.item_attrs(index)
+        if attrs is None or attrs.get("status") != COMPLETE:
+            raise StoreError(f"item {index} of {self.path!r} is missing or incomplete; re-run the dataset")
+        group = zarr.open_group(self.path, path=_item_key(index), mode="r")
+        halves = {h: {n: np.asarray(group[f"{h}/{n}"][...]) for n in buffer_names()} for h in ("A", "B")}
+        ref = np.asarray(group["reference/color"][...]) if "reference" in group else None
+        return Item(index=index, ladder=list(attrs["ladder"]), halves=halves, reference=ref, attrs=attrs)
+
+
+__all__ = ["COMPLETE", "FEATURE_CHANNELS", "FORMAT", "DatasetStore", "StoreError"]

@@ -1,0 +1,1 @@
+"""Deployable processes: the `mcdp` CLI (and, later, deployments, workers, web)."""

@@ -1,0 +1,134 @@
+"""`mcdp`: validate specs, run the pipeline on the embedded default, inspect and export stores.
+
+Human output goes to stderr; where scripts need it, the last stdout line is one JSON object.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
+                  no_args_is_help=True, add_completion=False)
+err = Console(stderr=True)
+
+
+def _fail(message: str, code: int = 2) -> None:
+    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    raise typer.Exit(code)
+
+
+def _load(path: Path):
+    from schemas.io import SpecError, load
+
+    try:
+        return load(path)
+    except SpecError as exc:
+        _fail(str(exc))
+
+
+@app.command()
+def validate(file: Path = typer.Argument(..., help="perturbation space or run config (YAML/JSON)")) -> None:
+    """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not."""
+    model = _load(file)
+    err.print(f"[green]ok[/]: {file} is a valid {model.kind}")
+    print(json.dumps({"file": str(file), "kind": model.kind, "valid": True}))
+
+
+@app.command()
+def run(config: Path = typer.Argument(..., help="run config (kind: run_config), e.g. configs/quickstart.yaml")) -> None:
+    """Run the whole pipeline (dataset -> patches -> train -> evaluate) through Prefect on the
+    embedded default (local ephemeral server, SQLite under WORK_DIR/.prefect)."""
+    from schemas.run import RunConfig
+
+    cfg = _load(config)
+    if not isinstance(cfg, RunConfig):
+        _fail(f"{config}: kind: `mcdp run` needs a run_config (got {cfg.kind})")
+    from pipeline.paths import RunPaths
+    from services.env import configure_prefect
+
+    configure_prefect(RunPaths.of(cfg).prefect_home)
+    from pipeline import progress
+    from pipeline.flows.pipeline import run_pipeline
+
+    with Progress(TextColumn("{task.description:<10}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=err) as bars:
+        tasks: dict[str, int] = {}
+
+        def on_event(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bars.add_task(stage, total=total)
+            bars.update(tasks[stage], completed=done, total=total)
+
+        progress.subscribe(on_event)
+        try:
+            outputs = run_pipeline(cfg)
+        finally:
+            progress.unsubscribe(on_event)
+    err.print(f"[green]done[/]: report at {outputs['report_html']}")
+    print(json.dumps(outputs))
+
+
+@app.command()
+def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)")) -> None:
+    """Show a store's items, spp ladder, buffers, completeness and non-finite counts."""
+    from pipeline.store import DatasetStore, StoreError, buffer_names
+
+    try:
+        ds = DatasetStore(str(store))
+    except StoreError as exc:
+        _fail(str(exc))
+    attrs = ds.attrs
+    err.print(f"[bold]{store}[/]  scene={attrs.get('scene')}  resolution={attrs.get('resolution')}  "
+              f"ladder (spp per half)={attrs.get('ladder')}  variant={attrs.get('variant')}")
+    err.print(f"buffers per half: {', '.join(buffer_names())}; reference/color")
+    table = Table("item", "split", "status", "reference", "non-finite", "render s")
+    indices = ds.item_indices()
+    complete = 0
+    nonfinite_total = 0
+    for i in indices:
+        a = ds.item_attrs(i) or {}
+        status = a.get("status", "incomplete")
+        complete += status == "complete"
+        nf = sum((a.get("nonfinite") or {}).values())
+        nonfinite_total += nf
+        ref = a.get("reference") or {}
+        t = a.get("timings_s") or {}
+        table.add_row(str(i), a.get("split", "?"), status, f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}",
+                      str(nf), f"{sum(t.values()):.2f}" if t else "-")
+    err.print(table)
+    planned = attrs.get("dataset", {})
+    n_planned = planned.get("train_count", 0) + planned.get("validation_count", 0)
+    print(json.dumps({"store": str(store), "items": len(indices), "complete": complete,
+                      "planned": n_planned, "nonfinite": nonfinite_total, "ladder": attrs.get("ladder")}))
+
+
+@app.command()
+def export(store: Path = typer.Argument(..., help="dataset store"),
+           item: int = typer.Option(..., "--item", help="item index"),
+           out: Path = typer.Option(..., "--out", help="output directory for .exr files")) -> None:
+    """Write an item's buffers (every spp, both halves, full estimates, reference) as
+    multi-layer EXR files (channel names: docs/exr-channels.md)."""
+    from pipeline.export.exr import write_item_exr
+    from pipeline.store import DatasetStore, StoreError
+
+    try:
+        it = DatasetStore(str(store)).read_item(item)
+    except StoreError as exc:
+        _fail(str(exc))
+    files = write_item_exr(it, str(out))
+    err.print(f"[green]wrote[/] {len(files)} EXR files to {out}")
+    print(json.dumps({"files": files}))
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(app())
