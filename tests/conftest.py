@@ -1,0 +1,62 @@
+"""Shared fixtures: Prefect kept inside a temp home; one tiny real dataset rendered once."""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+_PREFECT_HOME = tempfile.mkdtemp(prefix="mcdp-prefect-")
+os.environ.setdefault("PREFECT_HOME", _PREFECT_HOME)
+os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
+os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "pipeline_data: uses the real rendered `tiny_store`")
+
+
+def tiny_config(work_dir: str | Path, name: str = "tiny"):
+    """The quickstart run config shrunk for tests: 32x32, ladder 1..8, 3 train + 2 validation."""
+    from schemas.io import load
+
+    cfg = load(REPO / "configs" / "quickstart.yaml")
+    cfg.name = name
+    cfg.work_dir = str(work_dir)
+    cfg.dataset.render.width = cfg.dataset.render.height = 32
+    cfg.dataset.render.spp_ladder = [1, 2, 4, 8]
+    cfg.dataset.render.reference_spp = 256
+    cfg.dataset.train_count = 3
+    cfg.dataset.validation_count = 2
+    cfg.patches.size = 16
+    cfg.patches.per_item = 8
+    cfg.training.steps = 30
+    cfg.training.time_budget_s = None
+    cfg.evaluation.timing_repeats = 1
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def tiny_run_config(tmp_path_factory):
+    return tiny_config(tmp_path_factory.mktemp("tiny-run"))
+
+
+@pytest.fixture(scope="session")
+def tiny_store(tiny_run_config) -> str:
+    """Path of a complete, real dataset store rendered by the pipeline (no Prefect)."""
+    from pipeline.dataset import build_dataset
+    from pipeline.paths import RunPaths
+
+    return build_dataset(RunPaths.of(tiny_run_config).store, tiny_run_config.dataset)
+
+
+@pytest.fixture(scope="session")
+def prefect_harness():
+    """One ephemeral Prefect server for every test that needs it."""
+    from prefect.testing.utilities import prefect_test_harness
+
+    with prefect_test_harness(server_startup_timeout=90):
+        yield

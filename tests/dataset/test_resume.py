@@ -1,0 +1,64 @@
+"""Killing a dataset run midway and re-running gives the same store as an uninterrupted run."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import zarr
+
+from pipeline.dataset import build_dataset, missing_items
+from pipeline.store import DatasetStore, buffer_names
+from tests.conftest import REPO
+
+VOLATILE = {"timings_s"}
+
+
+def _contents(path: str) -> dict:
+    store = DatasetStore(path)
+    out = {}
+    for i in store.complete_items():
+        attrs = {k: v for k, v in store.item_attrs(i).items() if k not in VOLATILE}
+        g = zarr.open_group(path, path=f"items/{i:06d}", mode="r")
+        arrays = {f"{h}/{n}": g[f"{h}/{n}"][...].tobytes() for h in "AB" for n in buffer_names()}
+        arrays["reference"] = g["reference/color"][...].tobytes()
+        out[i] = (json.dumps(attrs, sort_keys=True), arrays)
+    return out
+
+
+def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_path):
+    cfg_path = tmp_path / "run.json"
+    cfg_path.write_text(tiny_run_config.model_dump_json())
+    store_path = str(tmp_path / "killed.zarr")
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.dataset", str(cfg_path), store_path],
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        if os.path.exists(store_path) and len(DatasetStore(store_path).complete_items()) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"run ended before it could be killed: {proc.stderr.read().decode()[-2000:]}"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = DatasetStore(store_path)
+    assert 2 <= len(partial.complete_items()) < 5
+    assert missing_items(partial, tiny_run_config.dataset)
+    build_dataset(store_path, tiny_run_config.dataset)
+    resumed, reference = _contents(store_path), _contents(tiny_store)
+    assert sorted(resumed) == sorted(reference) == list(range(5))
+    for i in reference:
+        assert resumed[i][0] == reference[i][0], f"item {i} attrs differ"
+        for name, data in reference[i][1].items():
+            assert resumed[i][1][name] == data, f"item {i} {name} differs"
+
+
+def test_nothing_is_rerendered_when_complete(tiny_run_config, tiny_store):
+    before = {i: np.asarray(zarr.open_group(tiny_store, path=f"items/{i:06d}")["A/color"][...]) for i in range(5)}
+    t = time.perf_counter()
+    build_dataset(tiny_store, tiny_run_config.dataset)
+    assert time.perf_counter() - t < 5
+    for i, arr in before.items():
+        assert np.array_equal(arr, zarr.open_group(tiny_store, path=f"items/{i:06d}")["A/color"][...])

@@ -1,0 +1,73 @@
+"""The render stage on the built-in scene: moments, variances, features, determinism."""
+import numpy as np
+import pytest
+
+from pipeline.perturb import sample_perturbation
+from pipeline.render.ladder import render_ladder, render_reference
+from pipeline.render.variant import select_variant
+from tests.conftest import REPO
+
+
+@pytest.fixture(scope="module")
+def scene():
+    import mitsuba as mi  # noqa: F401
+
+    from pipeline.render.integrator import INTEGRATOR_NAME, register
+    from pipeline.scenes import apply_perturbation, build_scene, load_scene
+    from schemas.io import load
+
+    select_variant()
+    register()
+    space = load(REPO / "configs" / "quickstart.yaml").dataset.space
+    sc = build_scene(load_scene(space.scene), 24, 24, {"type": INTEGRATOR_NAME, "max_depth": 6})
+    apply_perturbation(sc, sample_perturbation(space, 0))
+    return sc
+
+
+def test_variance_of_mean_matches_empirical_variance(scene):
+    """Moment-based variance of the mean at each rung vs the variance over 48 independent seeds."""
+    ladder = [1, 2, 4, 8]
+    runs = [render_ladder(scene, ladder, [1000 * k + i for i in range(4)], [1000 * k + 500 + i for i in range(4)])
+            for k in range(48)]
+    for name in ("color", "albedo", "normal", "depth", "visibility"):
+        for rung in (2, 3):
+            means = np.stack([r.halves["A"][name][rung] for r in runs]).astype(np.float64)
+            predicted = np.stack([r.halves["A"][name + "_var"][rung] for r in runs]).mean(0)
+            empirical = means.var(0, ddof=1)
+            mask = empirical > 1e-10
+            if mask.sum() < 10:
+                continue
+            ratio = predicted[mask].sum() / empirical[mask].sum()
+            assert 0.9 <= ratio <= 1.1, f"{name} rung {ladder[rung]}: predicted/empirical {ratio:.3f}"
+
+
+def test_features_are_sane_and_colour_matches_mitsuba_path(scene):
+    import mitsuba as mi
+
+    r = render_ladder(scene, [4, 16], [1, 2], [3, 4])
+    a = r.halves["A"]
+    n = np.linalg.norm(a["normal"][1], axis=-1)
+    assert np.all((np.abs(n - 1) < 1e-3) | (n < 1e-6)), "normals are unit length (0 on a miss)"
+    assert np.all((a["visibility"] >= 0) & (a["visibility"] <= 1))
+    assert 0 < a["visibility"][1].mean() < 1
+    assert np.all(a["albedo"] >= 0) and np.all(a["albedo"] <= 1.0 + 1e-5)
+    assert a["depth"][1].max() > 0
+    assert not r.nonfinite
+    # mean colour agrees with Mitsuba's own path tracer on the same scene (independent seeds)
+    ours, _, _ = render_reference(scene, 512, [11])
+    params = mi.traverse(scene)
+    assert "sensor.to_world" in params
+    ref_scene_dict = {"type": "path", "max_depth": 6}
+    path = mi.load_dict(ref_scene_dict)
+    theirs = np.asarray(mi.render(scene, integrator=path, spp=512, seed=12))[..., :3]
+    assert abs(ours.mean() - theirs.mean()) / theirs.mean() < 0.03
+
+
+def test_rendering_is_deterministic_per_seed(scene):
+    r1 = render_ladder(scene, [1, 2], [5, 6], [7, 8])
+    r2 = render_ladder(scene, [1, 2], [5, 6], [7, 8])
+    for h in "AB":
+        for k, v in r1.halves[h].items():
+            assert np.array_equal(v, r2.halves[h][k]), k
+    r3 = render_ladder(scene, [1, 2], [9, 6], [7, 8])
+    assert not np.array_equal(r1.halves["A"]["color"][0], r3.halves["A"]["color"][0])

@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+import zarr
+
+from pipeline.store import DatasetStore, StoreError, buffer_names
+from pipeline.store.item import FEATURE_CHANNELS
+
+
+def _halves(rng, L=3, H=8, W=6):
+    return {h: {n: rng.random((L, H, W, FEATURE_CHANNELS[n.removesuffix("_var")]), dtype=np.float32)
+                for n in buffer_names()} for h in "AB"}
+
+
+def test_items_become_visible_only_when_complete(tmp_path):
+    rng = np.random.default_rng(0)
+    store = DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "f"})
+    halves = _halves(rng)
+    # a dead writer's leftover: the group exists, arrays partly written, no status
+    g = zarr.open_group(store.path, path="items/000002", mode="w")
+    g.create_array("A/color", data=halves["A"]["color"])
+    store.write_item(1, halves, rng.random((8, 6, 3), dtype=np.float32), {"ladder": [1, 2, 4], "split": "train"})
+    assert store.item_indices() == [1, 2]
+    assert store.complete_items() == [1]
+    with pytest.raises(StoreError, match="incomplete"):
+        store.read_item(2)
+    store.write_item(2, halves, None, {"ladder": [1, 2, 4], "split": "validation"})
+    assert store.complete_items("validation") == [2]
+    item = store.read_item(1)
+    for h in "AB":
+        for n in buffer_names():
+            assert np.array_equal(item.halves[h][n], halves[h][n])
+    full = item.buffers(4)
+    assert np.allclose(full["color"], 0.5 * (halves["A"]["color"][1] + halves["B"]["color"][1]))
+    assert np.allclose(full["color_var"], 0.25 * (halves["A"]["color_var"][1] + halves["B"]["color_var"][1]))
+
+
+def test_plain_zarr_reads_the_layout(tiny_store):
+    root = zarr.open_group(tiny_store, mode="r")
+    assert root.attrs["format"] == "mcdp-dataset/1"
+    item = root["items/000000"]
+    assert item.attrs["status"] == "complete"
+    L = len(root.attrs["ladder"])
+    h, w = root.attrs["resolution"]
+    assert item["A/color"].shape == (L, h, w, 3)
+    assert item["B/depth_var"].shape == (L, h, w, 1)
+    assert item["reference/color"].shape == (h, w, 3)
+    assert item["A/color"].shards == item["A/color"].shape  # one shard per array: one writer
+
+
+def test_store_refuses_other_spec_and_non_stores(tmp_path):
+    DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "a"})
+    with pytest.raises(StoreError, match="different spec"):
+        DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "b"})
+    with pytest.raises(StoreError, match="no dataset store"):
+        DatasetStore(str(tmp_path / "missing.zarr"))
