@@ -72,7 +72,8 @@ def missing_items(store: DatasetStore, cfg: DatasetConfig) -> list[tuple[int, st
 
 
 def _scene_for(space: PerturbationSpace, cfg: DatasetConfig):
-    from pipeline.render.integrator import INTEGRATOR_NAME, register
+    from pipeline.render.channels import INTEGRATOR_NAME
+    from pipeline.render.integrator import register
     from pipeline.scenes import build_scene, load_scene
 
     key = (space.scene, cfg.render.width, cfg.render.height, cfg.render.max_depth)

@@ -8,26 +8,21 @@ also written squared, so one render yields per-pixel first and second moments (b
 """
 from __future__ import annotations
 
-import drjit as dr
-import mitsuba as mi
+from pipeline.render.variant import select_variant
 
-#: Feature name -> channel suffixes, in output order (colour first).
-FEATURES: dict[str, tuple[str, ...]] = {
-    "color": ("R", "G", "B"),
-    "albedo": ("R", "G", "B"),
-    "normal": ("X", "Y", "Z"),
-    "depth": ("T",),
-    "visibility": ("V",),
-}
-CHANNELS: list[str] = [f"{name}.{c}" for name, cs in FEATURES.items() for c in cs]
-#: AOV channels after the film's own R, G, B (the colour's first moment).
-AOV_CHANNELS: list[str] = CHANNELS[3:] + [f"m2.{c}" for c in CHANNELS]
-INTEGRATOR_NAME = "mcdp_features"
+select_variant()  # the integrator subclasses a variant's class: a variant must be set first
+
+import drjit as dr  # noqa: E402
+import mitsuba as mi  # noqa: E402
+
+from pipeline.render.channels import AOV_CHANNELS, INTEGRATOR_NAME  # noqa: E402
 
 
 def _mis_weight(pdf_a, pdf_b):
+    """Power heuristic; 0 where it is not finite (e.g. an infinite grazing-angle pdf)."""
     a2 = dr.square(pdf_a)
-    return dr.detach(dr.select(pdf_a > 0, a2 / dr.fma(pdf_b, pdf_b, a2), 0))
+    w = a2 / (a2 + dr.square(pdf_b))
+    return dr.detach(dr.select(dr.isfinite(w), w, 0.0))
 
 
 class FeaturePathIntegrator(mi.SamplingIntegrator):

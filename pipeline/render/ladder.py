@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.render.integrator import AOV_CHANNELS, CHANNELS
+from pipeline.render.channels import AOV_CHANNELS, CHANNELS
 from pipeline.store.item import FEATURE_CHANNELS
 
 #: Most samples one ``mi.render`` call traces (bounds the wavefront's memory).

@@ -31,4 +31,4 @@ def test_write_report_is_self_contained(items, tmp_path):
     assert plot.size[0] > 400
     strip = np.asarray(Image.open(io.BytesIO(base64.b64decode(uris[1 + 2]))))  # first strip: "nan"
     assert strip.shape == (24, 24, 3) and strip[0, 0].tolist() == [255, 0, 255]
-    assert page.count("relMSE ") >= 9 and "in 3 items" in page  # non-finite flagged in the table
+    assert page.count("relMSE ") >= 9 and "12 values, 1 of 1 items" in page  # non-finite flagged in the table

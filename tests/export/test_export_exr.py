@@ -37,6 +37,8 @@ def test_write_item_exr_round_trips_exactly(tmp_path):
     assert read_exr_attrs(paths[1]) == {"item": 17, "half": "A", "spp": 4, "scene": "box"}
     assert read_exr_attrs(paths[5]) == {"item": 17, "half": "full", "spp": 8, "scene": "box"}
     assert read_exr_attrs(paths[6]) == {"item": 17, "half": "reference", "scene": "box"}
+    item.attrs["reference"] = {"kind": "path_traced", "spp": 256}
+    assert read_exr_attrs(write_item_exr(item, str(tmp_path))[-1])["spp"] == 256
 
 
 def test_channel_names_and_compression(tmp_path):

@@ -12,7 +12,8 @@ from tests.conftest import REPO
 def scene():
     import mitsuba as mi  # noqa: F401
 
-    from pipeline.render.integrator import INTEGRATOR_NAME, register
+    from pipeline.render.channels import INTEGRATOR_NAME
+    from pipeline.render.integrator import register
     from pipeline.scenes import apply_perturbation, build_scene, load_scene
     from schemas.io import load
 
@@ -47,7 +48,8 @@ def test_features_are_sane_and_colour_matches_mitsuba_path(scene):
     r = render_ladder(scene, [4, 16], [1, 2], [3, 4])
     a = r.halves["A"]
     n = np.linalg.norm(a["normal"][1], axis=-1)
-    assert np.all((np.abs(n - 1) < 1e-3) | (n < 1e-6)), "normals are unit length (0 on a miss)"
+    assert np.all(n <= 1 + 1e-4), "a mean of unit normals is at most unit length"
+    assert np.median(n) > 0.999, "away from edges the mean normal is unit length"
     assert np.all((a["visibility"] >= 0) & (a["visibility"] <= 1))
     assert 0 < a["visibility"][1].mean() < 1
     assert np.all(a["albedo"] >= 0) and np.all(a["albedo"] <= 1.0 + 1e-5)

@@ -1,0 +1,30 @@
+# `make demo`: the whole pipeline on the embedded default (local Prefect, built-in scene, CPU).
+kind: run_config
+name: quickstart
+work_dir: runs
+dataset:
+  space: perturbations/living_room.yaml
+  render:
+    width: 64
+    height: 64
+    spp_ladder: [1, 2, 4, 8, 16, 32]   # per half buffer: full estimates at 2..64 spp
+    max_depth: 8
+    reference_spp: 1024
+  train_count: 6
+  validation_count: 2
+patches:
+  size: 32
+  per_item: 24
+  seed: 0
+training:
+  kernel_size: 5
+  blocks: 2
+  channels: 32
+  steps: 600
+  time_budget_s: 180
+  batch_size: 16
+  learning_rate: 0.001
+  device: auto
+  seed: 0
+evaluation:
+  timing_repeats: 3

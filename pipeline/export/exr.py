@@ -1,0 +1,119 @@
+"""Multi-layer OpenEXR export of one item (layout in docs/exr-channels.md).
+
+Files written into ``out_dir`` (index zero-padded to 6 digits, spp to at least 3):
+
+- ``item000017_A_spp004.exr`` / ``item000017_B_spp004.exr``: one half buffer at one ladder rung
+  (spp = per-half samples per pixel);
+- ``item000017_full_spp008.exr``: the full estimate at total spp (``Item.buffers``: mean
+  (A + B) / 2, variance of that mean (var_A + var_B) / 4);
+- ``item000017_reference.exr``: the reference colour (if the item has one).
+
+Every file is scanline, ZIP-compressed, float32. One layer per buffer, channel ``layer.suffix``:
+``color.R/G/B``, ``albedo.R/G/B``, ``normal.X/Y/Z``, ``depth.Z``, ``visibility.Y``, and each
+``<layer>_var`` with the same suffixes (per-channel variance of the per-pixel mean). The reference
+file holds only ``color.R/G/B``. Header attributes: ``item`` (int), ``half`` ('A', 'B', 'full' or
+'reference'), ``spp`` (int, samples per pixel of this file's estimate) and
+``scene`` (str, when the item has one). The reference file carries ``spp`` only when the item's
+``attrs['reference']['spp']`` gives it. EXR sorts channels by name: readers must match by name.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import OpenEXR
+
+from pipeline.store.item import Item
+
+#: Feature -> channel suffixes, in array channel order. ``<feature>_var`` uses the same.
+CHANNEL_SUFFIXES: dict[str, tuple[str, ...]] = {
+    "color": ("R", "G", "B"),
+    "albedo": ("R", "G", "B"),
+    "normal": ("X", "Y", "Z"),
+    "depth": ("Z",),
+    "visibility": ("Y",),
+}
+
+#: Custom header attributes this module writes and ``read_exr_attrs`` returns.
+ATTRS = ("item", "half", "spp", "scene")
+
+
+def _suffixes(layer: str) -> tuple[str, ...]:
+    feature = layer.removesuffix("_var")
+    if feature not in CHANNEL_SUFFIXES:
+        raise ValueError(f"unknown EXR layer {layer!r}; known features are {list(CHANNEL_SUFFIXES)}")
+    return CHANNEL_SUFFIXES[feature]
+
+
+def write_exr(path: str, buffers: dict[str, np.ndarray], attrs: dict[str, int | str]) -> None:
+    """Write buffers (name -> (H, W, C) array, stored as float32) to one multi-layer EXR at ``path``
+    with the custom header ``attrs``."""
+    channels = {}
+    for layer, arr in buffers.items():
+        suffixes = _suffixes(layer)
+        if arr.ndim != 3 or arr.shape[-1] != len(suffixes):
+            raise ValueError(f"buffer {layer!r} has shape {arr.shape}; expected (H, W, {len(suffixes)})")
+        for c, suffix in enumerate(suffixes):
+            channels[f"{layer}.{suffix}"] = np.ascontiguousarray(arr[..., c], dtype=np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage, **attrs}
+    with OpenEXR.File(header, channels) as f:
+        f.write(str(path))
+
+
+def read_exr(path: str) -> dict[str, np.ndarray]:
+    """Read a file written by ``write_exr``: layer name -> (H, W, C) float32, channels in
+    ``CHANNEL_SUFFIXES`` order."""
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        pixels = {name: ch.pixels for name, ch in f.channels().items()}
+    layers: dict[str, dict[str, np.ndarray]] = {}
+    for name, px in pixels.items():
+        layer, _, suffix = name.rpartition(".")
+        layers.setdefault(layer, {})[suffix] = px
+    out = {}
+    for layer, chans in layers.items():
+        suffixes = _suffixes(layer)
+        if set(chans) != set(suffixes):
+            raise ValueError(f"{path}: layer {layer!r} has channels {sorted(chans)}; expected {list(suffixes)}")
+        out[layer] = np.stack([chans[s] for s in suffixes], axis=-1).astype(np.float32, copy=False)
+    return out
+
+
+def read_exr_attrs(path: str) -> dict[str, int | str]:
+    """The custom header attributes (``ATTRS``) present in the EXR at ``path``."""
+    with OpenEXR.File(str(path), header_only=True) as f:
+        header = dict(f.header())
+    return {k: header[k] for k in ATTRS if k in header}
+
+
+def _name(index: int, tag: str) -> str:
+    return f"item{index:06d}_{tag}.exr"
+
+
+def write_item_exr(item: Item, out_dir: str) -> list[str]:
+    """Write every half buffer, every full estimate and the reference of ``item`` into
+    ``out_dir`` (created if needed). Returns the paths: halves A then B by rung, full by total
+    spp, then the reference."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    base: dict[str, int | str] = {"item": item.index}
+    if "scene" in item.attrs:
+        base["scene"] = str(item.attrs["scene"])
+    jobs = [
+        (_name(item.index, f"{h}_spp{s:03d}"), item.half(h, s), {**base, "half": h, "spp": s})
+        for h in ("A", "B")
+        for s in item.ladder
+    ]
+    jobs += [
+        (_name(item.index, f"full_spp{s:03d}"), item.buffers(s), {**base, "half": "full", "spp": s})
+        for s in item.total_spps
+    ]
+    if item.reference is not None:
+        ref_attrs: dict[str, int | str] = {**base, "half": "reference"}
+        if "spp" in item.attrs.get("reference", {}):
+            ref_attrs["spp"] = int(item.attrs["reference"]["spp"])
+        jobs.append((_name(item.index, "reference"), {"color": item.reference}, ref_attrs))
+    paths = []
+    for name, buffers, attrs in jobs:
+        write_exr(str(out / name), buffers, attrs)
+        paths.append(str(out / name))
+    return paths

@@ -1,0 +1,28 @@
+"""Flow ``extract-patches``: training items of a store -> augmented patch store."""
+from __future__ import annotations
+
+from prefect import flow, task
+
+from pipeline import progress
+from pipeline.paths import RunPaths
+from pipeline.patches.extract import extract_patches as extract
+from pipeline.store import DatasetStore
+from schemas.run import RunConfig
+
+
+@task(retries=1, task_run_name="extract-patches")
+def extract_task(store_path: str, config: RunConfig, out_path: str) -> dict:
+    store = DatasetStore(store_path)
+    items = (store.read_item(i) for i in store.complete_items("train"))
+    return extract(items, config.patches, out_path)
+
+
+@flow(name="extract-patches")
+def extract_patches(config: RunConfig, store_path: str | None = None, out_path: str | None = None) -> str:
+    """Extract training patches from the store's training items; returns the patch store path."""
+    paths = RunPaths.of(config)
+    out = out_path or paths.patches
+    progress.emit("patches", 0, 1)
+    extract_task(store_path or paths.store, config, out)
+    progress.emit("patches", 1, 1)
+    return out
