@@ -98,12 +98,11 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
     space = _space(cfg)
     pert = sample_perturbation(space, index)
     ladder = list(cfg.render.spp_ladder)
-    seeds = render_seeds(space.seed, index, 2 * len(ladder) + 1)
-    seeds_a, seeds_b, seed_ref = seeds[: len(ladder)], seeds[len(ladder): 2 * len(ladder)], seeds[-1:]
+    seed_ladder, seed_ref = render_seeds(space.seed, index, 2)
     with RENDER_LOCK:
         scene, _ = _scene_for(space, cfg)
         apply_perturbation(scene, pert)
-        result = render_ladder(scene, ladder, seeds_a, seeds_b)
+        result = render_ladder(scene, ladder, seed_ladder)
         ref, ref_bad, ref_s = render_reference(scene, cfg.render.reference_spp, seed_ref)
     attrs = {
         "index": index,
@@ -111,7 +110,7 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
         "scene": space.scene,
         "perturbation": pert.model_dump(mode="json"),
         "ladder": ladder,
-        "seeds": {"A": seeds_a, "B": seeds_b, "reference": seed_ref},
+        "seeds": {"ladder": seed_ladder, "reference": seed_ref},
         "reference": {"kind": "path_traced", "spp": cfg.render.reference_spp},
         "nonfinite": {**result.nonfinite, **({"reference": ref_bad} if ref_bad else {})},
         "timings_s": {"ladder": round(result.seconds, 4), "reference": round(ref_s, 4)},

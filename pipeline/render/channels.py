@@ -10,7 +10,6 @@ FEATURES: dict[str, tuple[str, ...]] = {
     "visibility": ("V",),
 }
 CHANNELS: list[str] = [f"{name}.{c}" for name, cs in FEATURES.items() for c in cs]
-#: AOV channels after the film's R, G, B (the colour's first moment): features, then every
-#: channel's second moment.
-AOV_CHANNELS: list[str] = CHANNELS[3:] + [f"m2.{c}" for c in CHANNELS]
+#: The integrator's AOVs (after the colour): the first-vertex features.
+AOV_CHANNELS: list[str] = CHANNELS[3:]
 INTEGRATOR_NAME = "mcdp_features"

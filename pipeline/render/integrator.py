@@ -3,8 +3,8 @@
 The features come from the path's first vertex, which the path tracer computes anyway:
 albedo (diffuse reflectance), shading normal (world space), depth (ray distance t, 0 on a miss)
 and visibility (the first vertex's next-event shadow ray: 1 unoccluded, 0 occluded or a
-back-facing light sample; 1 when the camera ray hits an emitter, 0 on a miss). Every channel is
-also written squared, so one render yields per-pixel first and second moments (box filter).
+back-facing light sample; 1 when the camera ray hits an emitter, 0 on a miss). Per-sample
+values are what ``pipeline.render.ladder`` accumulates into means and variances.
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def _mis_weight(pdf_a, pdf_b):
 
 class FeaturePathIntegrator(mi.SamplingIntegrator):
     """Unidirectional path tracer with NEE + MIS and Russian roulette (as Mitsuba's ``path``),
-    returning colour and the first-vertex features, each with its square, as AOVs."""
+    returning colour and the first-vertex features as AOVs."""
 
     def __init__(self, props: mi.Properties):
         super().__init__(props)
@@ -107,8 +107,7 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
             active = active_next
 
         features = [albedo[0], albedo[1], albedo[2], normal[0], normal[1], normal[2], dist, vis]
-        values = [L[0], L[1], L[2]] + features
-        return L, mi.Bool(True), features + [v * v for v in values]
+        return L, mi.Bool(True), features
 
 
 def register() -> None:

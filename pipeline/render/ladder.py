@@ -1,10 +1,12 @@
-"""Progressive rendering of both half buffers over an spp ladder, and the reference.
+"""Rendering both half buffers over an spp ladder, and the reference, in few kernel launches.
 
-Each pass is one seeded ``mi.render`` of the feature integrator; with a box pixel filter its
-output is the per-pixel mean of the pass's samples (first and second moments), so passes merge
-exactly into every rung of the ladder. Rung s of half A is the mean of s samples; the variance
-of that mean is (E[x^2] - E[x]^2) / (s - 1). At s = 1 a single half cannot estimate it, so the
-two halves' difference is used: var = (A - B)^2 / 2 (unbiased for one sample).
+One launch traces, for a tile of rows, 2 x (top rung) independent samples per pixel: the first
+half go to buffer A, the second to B. Every rung of both halves comes from prefix sums over the
+per-sample values, so the whole ladder costs what one render of the same total spp costs.
+Per-sample values come straight from the feature integrator (box filter semantics: a sample
+counts for the pixel it was taken in). Rung s of a half is the mean of s samples and the
+variance of that mean is (E[x^2] - E[x]^2) / (s - 1); at s = 1 a single half cannot estimate it,
+so the halves' difference is used: var = (A - B)^2 / 2 (unbiased for one sample).
 """
 from __future__ import annotations
 
@@ -13,11 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.render.channels import AOV_CHANNELS, CHANNELS
 from pipeline.store.item import FEATURE_CHANNELS
 
-#: Most samples one ``mi.render`` call traces (bounds the wavefront's memory).
+#: Most samples one kernel launch traces (bounds the wavefront's memory).
 MAX_SAMPLES_PER_CALL = 1 << 22
+N_CHANNELS = sum(FEATURE_CHANNELS.values())  # 11: colour RGB then the 8 feature channels
 
 
 @dataclass
@@ -30,25 +32,45 @@ class LadderResult:
     seconds: float = 0.0
 
 
-def _render_moments(scene, spp: int, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Sum over samples of x and x^2 for the 11 feature channels, (H, W, 11) float64 each,
-    from ``spp`` samples with one seed (split into several calls when large)."""
+def _tiles(height: int, width: int, spp: int) -> list[tuple[int, int]]:
+    rows = max(1, MAX_SAMPLES_PER_CALL // max(1, width * spp))
+    return [(y, min(height, y + rows)) for y in range(0, height, rows)]
+
+
+def _trace(scene, y0: int, y1: int, spp: int, seed: int, ends: list[int]) -> np.ndarray:
+    """Trace ``spp`` samples for every pixel of rows [y0, y1) and return, per pixel, the sums of
+    the 11 channel values and of their squares over each pixel's first ``e`` samples for every
+    ``e`` in ``ends``: (pixels, len(ends), 2, 11) float64 (axis 2: value, square)."""
+    import drjit as dr
     import mitsuba as mi
 
-    res = scene.sensors()[0].film().crop_size()
-    per_call = max(1, MAX_SAMPLES_PER_CALL // int(res[0] * res[1]))
-    s1 = s2 = None
-    done, call = 0, 0
-    while done < spp:
-        n = min(per_call, spp - done)
-        out = np.asarray(mi.render(scene, spp=n, seed=seed + call * 0x9E3779B), dtype=np.float64)
-        m1 = np.concatenate([out[..., :3], out[..., 3:3 + len(CHANNELS) - 3]], axis=-1)
-        m2 = out[..., 3 + len(CHANNELS) - 3: 3 + len(AOV_CHANNELS)]
-        s1 = m1 * n if s1 is None else s1 + m1 * n
-        s2 = m2 * n if s2 is None else s2 + m2 * n
-        done += n
-        call += 1
-    return s1, s2, spp
+    sensor = scene.sensors()[0]
+    width, height = sensor.film().crop_size()
+    pixels = (y1 - y0) * width
+    n = pixels * spp
+    sampler = sensor.sampler().clone()
+    sampler.set_sample_count(spp)
+    sampler.set_samples_per_wavefront(spp)
+    sampler.seed(seed, n)
+    pixel = dr.arange(mi.UInt32, n) // dr.opaque(mi.UInt32, spp)
+    py = pixel // width
+    px = pixel - py * width
+    pos = (mi.Vector2f(mi.Float(px), mi.Float(py + y0)) + sampler.next_2d()) * \
+        mi.ScalarVector2f(1.0 / width, 1.0 / height)
+    ray, weight = sensor.sample_ray(sensor.shutter_open(), 0.0, pos, mi.Vector2f(0.5))
+    color, _, aovs = scene.integrator().sample(scene, sampler, ray, None, mi.Bool(True))
+    values = [weight[0] * color[0], weight[1] * color[1], weight[2] * color[2]] + list(aovs)[: N_CHANNELS - 3]
+    dr.eval(values)
+    # inclusive per-pixel prefix sums, read at each end: all on the device, no per-sample copy
+    at = dr.arange(mi.UInt32, pixels * len(ends))
+    at = (at // len(ends)) * spp + dr.gather(mi.UInt32, mi.UInt32(ends), at % len(ends)) - 1
+    out = []
+    for v in values:
+        for w in (v, v * v):
+            out.append(dr.gather(mi.Float, dr.block_prefix_sum(w, spp, exclusive=False), at))
+    dr.eval(out)
+    return np.stack([np.asarray(o, dtype=np.float64) for o in out], axis=-1).reshape(pixels, len(ends), N_CHANNELS, 2) \
+        .transpose(0, 1, 3, 2)
 
 
 def _split(arr: np.ndarray) -> dict[str, np.ndarray]:
@@ -60,50 +82,60 @@ def _split(arr: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def render_ladder(scene, ladder: list[int], seeds_a: list[int], seeds_b: list[int]) -> LadderResult:
-    """Render halves A and B at every rung of ``ladder`` (per-half spp), one pass per rung
-    increment, each pass with its own seed (``len(seeds_*) == len(ladder)``)."""
+def _sanitize(name: str, arr: np.ndarray, counts: dict[str, int]) -> np.ndarray:
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        counts[name] = counts.get(name, 0) + int(bad.sum())
+        arr = np.where(bad, 0.0, arr)
+    return np.ascontiguousarray(arr, dtype=np.float32)
+
+
+def render_ladder(scene, ladder: list[int], seed: int) -> LadderResult:
+    """Halves A and B at every rung of ``ladder`` (per-half spp, increasing), from
+    2 x ladder[-1] independent samples per pixel seeded by ``seed``."""
     t0 = time.perf_counter()
-    means: dict[str, list[np.ndarray]] = {"A": [], "B": []}
-    vars_: dict[str, list[np.ndarray]] = {"A": [], "B": []}
-    for half, seeds in (("A", seeds_a), ("B", seeds_b)):
-        s1 = s2 = None
-        prev = 0
-        for rung, seed in zip(ladder, seeds):
-            p1, p2, _ = _render_moments(scene, rung - prev, seed)
-            s1 = p1 if s1 is None else s1 + p1
-            s2 = p2 if s2 is None else s2 + p2
-            prev = rung
-            mean = s1 / rung
-            var = np.maximum(s2 / rung - mean * mean, 0.0) / (rung - 1) if rung > 1 else None
-            means[half].append(mean)
-            vars_[half].append(var)
-    for rung_i, rung in enumerate(ladder):
-        if rung == 1:
-            cross = 0.5 * (means["A"][rung_i] - means["B"][rung_i]) ** 2
-            vars_["A"][rung_i] = vars_["B"][rung_i] = cross
-    halves: dict[str, dict[str, np.ndarray]] = {}
+    width, height = scene.sensors()[0].film().crop_size()
+    top = ladder[-1]
+    ends = list(ladder) + [top + s for s in ladder]  # A's rungs, then B's (after A's samples)
+    sums = np.zeros((height * width, len(ends), 2, N_CHANNELS))
+    for tile, (y0, y1) in enumerate(_tiles(height, width, 2 * top)):
+        x = _trace(scene, y0, y1, 2 * top, seed + 7919 * tile, ends)
+        x[:, len(ladder):] -= x[:, len(ladder) - 1: len(ladder)]  # B: subtract A's samples
+        sums[y0 * width: y1 * width] = x
+    sums = sums.reshape(height, width, 2, len(ladder), 2, N_CHANNELS).transpose(2, 3, 0, 1, 4, 5)
+    s1, s2 = sums[..., 0, :], sums[..., 1, :]  # (half, L, H, W, C)
+    n = np.asarray(ladder, dtype=np.float64)[None, :, None, None, None]
+    mean = s1 / n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        var = np.maximum(s2 / n - mean * mean, 0.0) / (n - 1)
+    if ladder[0] == 1:
+        var[:, 0] = 0.5 * (mean[0, 0] - mean[1, 0]) ** 2
     nonfinite: dict[str, int] = {}
-    for half in ("A", "B"):
-        m = _split(np.stack(means[half]).astype(np.float32))
-        v = _split(np.stack(vars_[half]).astype(np.float32))
-        bufs = {}
+    halves = {}
+    for h, half in enumerate("AB"):
+        m, v = _split(mean[h]), _split(var[h])
+        halves[half] = {}
         for name in FEATURE_CHANNELS:
-            for key, arr in ((name, m[name]), (name + "_var", v[name])):
-                bad = ~np.isfinite(arr)
-                if bad.any():
-                    nonfinite[key] = nonfinite.get(key, 0) + int(bad.sum())
-                    arr = np.where(bad, 0.0, arr).astype(np.float32)
-                bufs[key] = np.ascontiguousarray(arr)
-        halves[half] = bufs
+            halves[half][name] = _sanitize(name, m[name], nonfinite)
+            halves[half][name + "_var"] = _sanitize(name + "_var", v[name], nonfinite)
     return LadderResult(halves=halves, nonfinite=nonfinite, seconds=time.perf_counter() - t0)
 
 
-def render_reference(scene, spp: int, seeds: list[int]) -> tuple[np.ndarray, int, float]:
-    """Path-traced reference colour (H, W, 3) float32 at ``spp`` samples, its non-finite count
-    (zeroed) and wall seconds. ``seeds`` must be independent of the ladder's seeds."""
+def render_reference(scene, spp: int, seed: int) -> tuple[np.ndarray, int, float]:
+    """Path-traced reference colour (H, W, 3) float32 at ``spp`` samples per pixel, its
+    non-finite count (zeroed) and wall seconds. ``seed`` must differ from the ladder's."""
     t0 = time.perf_counter()
-    s1, _, _ = _render_moments(scene, spp, seeds[0])
-    ref = (s1[..., :3] / spp).astype(np.float32)
-    bad = ~np.isfinite(ref)
-    return np.where(bad, 0.0, ref).astype(np.float32), int(bad.sum()), time.perf_counter() - t0
+    width, height = scene.sensors()[0].film().crop_size()
+    ref = np.zeros((height, width, 3))
+    per_call = max(1, MAX_SAMPLES_PER_CALL // (width * height))
+    done, call = 0, 0
+    while done < spp:  # a huge spp is split into several launches of the whole image
+        k = min(per_call, spp - done)
+        for tile, (y0, y1) in enumerate(_tiles(height, width, k)):
+            x = _trace(scene, y0, y1, k, seed + 7919 * (tile + 1000 * call), [k])
+            ref[y0:y1] += x[:, 0, 0, :3].reshape(y1 - y0, width, 3)
+        done += k
+        call += 1
+    counts: dict[str, int] = {}
+    out = _sanitize("reference", ref / spp, counts)
+    return out, counts.get("reference", 0), time.perf_counter() - t0

@@ -24,7 +24,9 @@ from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
 
 FORMAT = "mcdp-dataset/1"
 COMPLETE = "complete"
-_COMPRESSORS = (BloscCodec(cname="zstd", clevel=3, shuffle="shuffle"),)
+#: Measured on a 128x128 item (benchmarks in docs/dataset-format.md): lz4+shuffle compresses
+#: noisy float32 buffers 2.97x at 1.1x the time of no compression; zstd-3 gets 3.28x at 2x.
+_COMPRESSORS = (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
 
 
 class StoreError(RuntimeError):

@@ -28,8 +28,7 @@ def scene():
 def test_variance_of_mean_matches_empirical_variance(scene):
     """Moment-based variance of the mean at each rung vs the variance over 48 independent seeds."""
     ladder = [1, 2, 4, 8]
-    runs = [render_ladder(scene, ladder, [1000 * k + i for i in range(4)], [1000 * k + 500 + i for i in range(4)])
-            for k in range(48)]
+    runs = [render_ladder(scene, ladder, 1000 * k) for k in range(48)]
     for name in ("color", "albedo", "normal", "depth", "visibility"):
         for rung in (2, 3):
             means = np.stack([r.halves["A"][name][rung] for r in runs]).astype(np.float64)
@@ -45,7 +44,7 @@ def test_variance_of_mean_matches_empirical_variance(scene):
 def test_features_are_sane_and_colour_matches_mitsuba_path(scene):
     import mitsuba as mi
 
-    r = render_ladder(scene, [4, 16], [1, 2], [3, 4])
+    r = render_ladder(scene, [4, 16], 1)
     a = r.halves["A"]
     n = np.linalg.norm(a["normal"][1], axis=-1)
     assert np.all(n <= 1 + 1e-4), "a mean of unit normals is at most unit length"
@@ -56,7 +55,7 @@ def test_features_are_sane_and_colour_matches_mitsuba_path(scene):
     assert a["depth"][1].max() > 0
     assert not r.nonfinite
     # mean colour agrees with Mitsuba's own path tracer on the same scene (independent seeds)
-    ours, _, _ = render_reference(scene, 512, [11])
+    ours, _, _ = render_reference(scene, 512, 11)
     params = mi.traverse(scene)
     assert "sensor.to_world" in params
     ref_scene_dict = {"type": "path", "max_depth": 6}
@@ -66,10 +65,10 @@ def test_features_are_sane_and_colour_matches_mitsuba_path(scene):
 
 
 def test_rendering_is_deterministic_per_seed(scene):
-    r1 = render_ladder(scene, [1, 2], [5, 6], [7, 8])
-    r2 = render_ladder(scene, [1, 2], [5, 6], [7, 8])
+    r1 = render_ladder(scene, [1, 2], 5)
+    r2 = render_ladder(scene, [1, 2], 5)
     for h in "AB":
         for k, v in r1.halves[h].items():
             assert np.array_equal(v, r2.halves[h][k]), k
-    r3 = render_ladder(scene, [1, 2], [9, 6], [7, 8])
+    r3 = render_ladder(scene, [1, 2], 9)
     assert not np.array_equal(r1.halves["A"]["color"][0], r3.halves["A"]["color"][0])
