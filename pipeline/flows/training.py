@@ -11,7 +11,7 @@ from schemas.run import RunConfig, TrainingConfig
 
 @task(task_run_name="train")
 def train_task(patch_store: str, cfg: TrainingConfig, out_dir: str) -> str:
-    return train(patch_store, cfg, out_dir, progress=lambda step, total: progress.emit("train", step, total))
+    return train(patch_store, cfg, out_dir, progress=lambda step, _loss: progress.emit("train", step, cfg.steps))
 
 
 @flow(name="train-model")

@@ -1,0 +1,94 @@
+import os
+
+import numpy as np
+import pytest
+import zarr
+
+from pipeline.patches.extract import extract_patches, image_channels
+from schemas.run import PatchConfig
+
+CFG = PatchConfig(size=16, per_item=5, seed=3)
+
+
+def _read(path: str) -> dict[str, np.ndarray]:
+    group = zarr.open_group(path, mode="r")
+    return {name: group[name][:] for name in group.array_keys()}
+
+
+def _by_item(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    order = np.argsort(arrays["item"], kind="stable")
+    return {k: v[order] for k, v in arrays.items()}
+
+
+def test_layout_and_attrs(patch_items, tmp_path):
+    out = str(tmp_path / "patches.zarr")
+    stats = extract_patches(patch_items, CFG, out)
+    n = 3 * 3 * CFG.per_item  # three train items, total spp 2, 4, 8
+    assert stats["count"] == n and stats["items"] == [0, 1, 2] and stats["skipped_items"] == [3]
+    assert stats["spps"] == [2, 4, 8] and stats["augment"]["count"] == n and stats["nonfinite"] == 0
+    group = zarr.open_group(out, mode="r")
+    assert group.attrs["count"] == n and group.attrs["config"] == CFG.model_dump()
+    for name, c in image_channels().items():
+        arr = group[name]
+        assert arr.shape == (n, 16, 16, c) and arr.chunks == (16, 16, 16, c) and arr.dtype == np.float32
+    assert group["spp"].dtype == np.int32 and group["item"].dtype == np.int32
+    assert sorted(np.unique(group["spp"][:])) == [2, 4, 8]
+    assert not [p for p in os.listdir(tmp_path) if p != "patches.zarr"]
+
+
+def test_patches_are_augmented_crops_of_their_item(patch_items, tmp_path):
+    extract_patches(patch_items, CFG, str(tmp_path / "p.zarr"))
+    arrays = _read(str(tmp_path / "p.zarr"))
+    items = {it.index: it for it in patch_items}
+    for k in range(len(arrays["item"])):
+        item = items[int(arrays["item"][k])]
+        y, x = arrays["origin"][k]
+        buffers = item.buffers(int(arrays["spp"][k]))
+        crop = {"reference": item.reference, "color": buffers["color"], "depth": buffers["depth"]}
+        for name, img in crop.items():
+            window = img[y:y + 16, x:x + 16]
+            # channel permutation and mirroring keep the multiset of values
+            assert np.array_equal(np.sort(arrays[name][k], axis=None), np.sort(window, axis=None)), name
+
+
+def test_deterministic_and_order_independent(patch_items, tmp_path):
+    a = _read(extract_patches(patch_items, CFG, str(tmp_path / "a.zarr"))["path"])
+    b = _read(extract_patches(patch_items, CFG, str(tmp_path / "b.zarr"))["path"])
+    c = _read(extract_patches(list(reversed(patch_items)), CFG, str(tmp_path / "c.zarr"))["path"])
+    d = _read(extract_patches(patch_items[:1], CFG, str(tmp_path / "d.zarr"))["path"])
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert not np.array_equal(a["item"], c["item"])
+    a, c = _by_item(a), _by_item(c)
+    assert all(np.array_equal(a[k], c[k]) for k in a)
+    first = a["item"] == patch_items[0].index
+    assert all(np.array_equal(a[k][first], d[k]) for k in a)
+    reseeded = CFG.model_copy(update={"seed": 4})
+    other_seed = _read(extract_patches(patch_items, reseeded, str(tmp_path / "e.zarr"))["path"])
+    assert not np.array_equal(a["origin"], _by_item(other_seed)["origin"])
+
+
+def test_failure_leaves_previous_store_and_no_temporaries(patch_items, tmp_path):
+    out = str(tmp_path / "patches.zarr")
+    extract_patches(patch_items[:1], CFG, out)
+    before = _read(out)
+
+    def broken():
+        yield patch_items[1]
+        raise RuntimeError("render store went away")
+
+    with pytest.raises(RuntimeError):
+        extract_patches(broken(), CFG, out)
+    after = _read(out)
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    assert os.listdir(tmp_path) == ["patches.zarr"]
+    extract_patches(patch_items, CFG, out)
+    assert zarr.open_group(out, mode="r").attrs["items"] == [0, 1, 2]
+    assert os.listdir(tmp_path) == ["patches.zarr"]
+
+
+def test_rejects_oversized_patches_and_empty_inputs(patch_items, tmp_path):
+    with pytest.raises(ValueError, match="exceeds"):
+        extract_patches(patch_items, PatchConfig(size=32, per_item=1), str(tmp_path / "x.zarr"))
+    with pytest.raises(ValueError, match="no training items"):
+        extract_patches(patch_items[3:], CFG, str(tmp_path / "y.zarr"))
+    assert os.listdir(tmp_path) == []

@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+import torch
+
+from pipeline.train.kernels import apply_kernels, softmax_kernels
+
+
+def _direct(color: np.ndarray, kernels: np.ndarray, mode: str) -> np.ndarray:
+    """Reference: explicit loop over kernel offsets on a numpy-padded image."""
+    n, c, h, w = color.shape
+    k = int(round(kernels.shape[1] ** 0.5))
+    r = k // 2
+    padded = np.pad(color, ((0, 0), (0, 0), (r, r), (r, r)), mode={"reflect": "reflect", "replicate": "edge"}[mode])
+    out = np.zeros_like(color, dtype=np.float64)
+    for dy in range(k):
+        for dx in range(k):
+            out += kernels[:, None, dy * k + dx] * padded[:, :, dy:dy + h, dx:dx + w]
+    return out
+
+
+@pytest.mark.parametrize("k,mode", [(3, "reflect"), (5, "reflect"), (5, "replicate"), (7, "replicate")])
+def test_equals_direct_weighted_sum(k, mode):
+    g = torch.Generator().manual_seed(k)
+    color = torch.rand(2, 3, 9, 11, generator=g) * 5
+    kernels = torch.randn(2, k * k, 9, 11, generator=g)  # unnormalised, signed: any weights
+    out = apply_kernels(color, kernels, padding=mode)
+    assert out.shape == color.shape
+    np.testing.assert_allclose(out.numpy(), _direct(color.double().numpy(), kernels.double().numpy(), mode),
+                               rtol=1e-5, atol=1e-5)
+
+
+def test_softmax_kernels_preserve_a_constant_image():
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(3, 49, 12, 10, generator=g) * 10
+    kernels = softmax_kernels(logits)
+    assert torch.all(kernels >= 0)
+    torch.testing.assert_close(kernels.sum(dim=1), torch.ones(3, 12, 10))
+    color = torch.tensor([0.25, 3.0, 1200.0]).view(1, 3, 1, 1).expand(3, 3, 12, 10)
+    out = apply_kernels(color, kernels)
+    assert torch.max(torch.abs(out - color) / color) < 1e-6
+
+
+def test_centre_one_hot_is_identity_and_tiny_images_work():
+    color = torch.rand(1, 3, 2, 3)
+    kernels = torch.zeros(1, 25, 2, 3)
+    kernels[:, 12] = 1.0
+    assert torch.equal(apply_kernels(color, kernels), color)  # 2 px < radius 2: falls back to replicate
+    with pytest.raises(ValueError, match="k\\*k"):
+        apply_kernels(color, torch.zeros(1, 24, 2, 3))
