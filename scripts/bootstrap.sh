@@ -19,6 +19,17 @@ if ! have_llvm; then
   fi
 fi
 
+# Headless Chromium + chromedriver (Debian packages, no browser download) for the report's browser test.
+if ! { command -v chromium && command -v chromedriver; } >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "[bootstrap] installing chromium and chromium-driver (report browser test)" >&2
+    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null \
+      || echo "[bootstrap] WARNING: chromium install failed; the report browser test will be skipped" >&2
+  else
+    echo "[bootstrap] WARNING: no chromium/chromedriver and cannot apt-get; the report browser test will be skipped" >&2
+  fi
+fi
+
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 want=$(cat pyproject.toml scripts/bootstrap.sh | sha256sum | cut -c1-16)
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then

@@ -4,32 +4,19 @@ Human output goes to stderr; where scripts need it, the last stdout line is one 
 """
 from __future__ import annotations
 
+import importlib
 import json
 import sys
 from pathlib import Path
 
 import typer
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from services.console import err, fail as _fail, load_run_config, load_spec as _load
+
 app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
                   no_args_is_help=True, add_completion=False)
-err = Console(stderr=True)
-
-
-def _fail(message: str, code: int = 2) -> None:
-    err.print(f"[bold red]error:[/] {message}", highlight=False)
-    raise typer.Exit(code)
-
-
-def _load(path: Path):
-    from schemas.io import SpecError, load
-
-    try:
-        return load(path)
-    except SpecError as exc:
-        _fail(str(exc))
 
 
 @app.command()
@@ -44,11 +31,7 @@ def validate(file: Path = typer.Argument(..., help="perturbation space or run co
 def run(config: Path = typer.Argument(..., help="run config (kind: run_config), e.g. configs/quickstart.yaml")) -> None:
     """Run the whole pipeline (dataset -> patches -> train -> evaluate) through Prefect on the
     embedded default (local ephemeral server, SQLite under WORK_DIR/.prefect)."""
-    from schemas.run import RunConfig
-
-    cfg = _load(config)
-    if not isinstance(cfg, RunConfig):
-        _fail(f"{config}: kind: `mcdp run` needs a run_config (got {cfg.kind})")
+    cfg = load_run_config(config, "mcdp run")
     from pipeline.paths import RunPaths
     from services.env import configure_prefect
 
@@ -124,6 +107,24 @@ def export(store: Path = typer.Argument(..., help="dataset store"),
     files = write_item_exr(it, str(out))
     err.print(f"[green]wrote[/] {len(files)} EXR files to {out}")
     print(json.dumps({"files": files}))
+
+
+#: Modules that add commands through ``register(app)``; one not (yet) present is skipped.
+COMMAND_MODULES = ("services.cli_service", "services.cli_references", "services.cli_denoise", "services.cli_scene")
+
+
+def _register_commands() -> None:
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(app)
+
+
+_register_commands()
 
 
 def main() -> None:  # pragma: no cover - console entry point

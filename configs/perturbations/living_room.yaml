@@ -10,6 +10,7 @@ hotspots:
 camera_boxes:
   - {min: [-1.8, 1.0, 0.4], max: [1.8, 2.0, 2.2]}
 fov_deg: {min: 45.0, max: 70.0}
+roll_deg: {min: -4.0, max: 4.0}
 up: [0.0, 1.0, 0.0]
 materials:
   floor:
@@ -29,5 +30,12 @@ materials:
   metal_object:
     choices:
       - {family: metal}
+transforms:
+  /World/Table: {rotate_deg: {min: -20.0, max: 20.0}, translate_min: [-0.15, 0.0, -0.1], translate_max: [0.15, 0.0, 0.1]}
+  /World/Pouf: {rotate_deg: {min: 0.0, max: 45.0}, translate_min: [-0.3, 0.0, -0.3], translate_max: [0.2, 0.0, 0.3]}
+lights:
+  /World/CeilingLight: {intensity_scale: {min: 0.6, max: 1.6}, temperature_k: {min: 2700.0, max: 6500.0}}
+pruning:
+  hotspot_radius_m: 0.4   # the pouf and sphere hotspots lie inside their objects
 count: 8
 seed: 1

@@ -1,28 +1,61 @@
 """Image quality metrics of a test image ``x`` against a reference ``y``.
 
-Inputs are (H, W, 3) linear HDR arrays (any float dtype; computed in float64), same shape.
+Inputs are (H, W, 3) linear HDR arrays (any float dtype; computed in float64), same shape. Every
+metric is a per-pixel map (the channels averaged) reduced by ``trimmed_mean``: with ``trim`` = t
+the floor(t * n) smallest and largest of the n per-pixel values are dropped (t = 0: plain mean).
 
-- ``relmse`` = mean((x - y)^2 / (y^2 + 0.01)) over pixels and channels, on linear values.
-- ``mape``   = mean(|x - y| / (|y| + 0.01)) over pixels and channels, on linear values.
+- ``relmse`` = (x - y)^2 / (y^2 + 0.01), ``mse`` = (x - y)^2, ``mape`` = |x - y| / (|y| + 0.01),
+  on linear values.
 - ``ssim`` and ``psnr`` are computed on ``metric_tonemap`` (``clip(x, 0, 1) ** (1/2.2)``), data
   range 1. SSIM follows Wang et al. 2004: 11x11 Gaussian window, sigma 1.5, K1 = 0.01,
-  K2 = 0.03, population covariances, symmetric ("reflect") border handling, the mean taken over
-  pixels at least 5 from the border, per channel, then over channels. This equals
+  K2 = 0.03, population covariances, symmetric ("reflect") border handling, the map taken over
+  pixels at least 5 from the border. Untrimmed, this equals
   ``skimage.metrics.structural_similarity(gaussian_weights=True, sigma=1.5,
   use_sample_covariance=False, data_range=1, channel_axis=-1)``.
-- ``psnr`` = 10 log10(1 / MSE), capped at ``PSNR_CAP_DB`` so identical images stay finite in JSON.
+- ``psnr`` = 10 log10(1 / MSE) of the tone-mapped images, capped at ``PSNR_CAP_DB`` so identical
+  images stay finite in JSON.
+- ``flip`` is HDR-FLIP (Andersson et al. 2021, ``flip_evaluator``) on a fixed exposure range
+  (``FlipConfig``), ACES tone mapper; negative values are clipped to 0 first (FLIP's domain).
 """
 from __future__ import annotations
+
+import importlib
+import os
+import sys
+from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from pipeline.evaluate.tonemap import metric_tonemap
+from schemas.run import FlipConfig
 
 EPS = 0.01
 PSNR_CAP_DB = 100.0
 SSIM_SIGMA = 1.5
 SSIM_RADIUS = 5  # int(3.5 * sigma + 0.5): the window is 11 x 11
 SSIM_K1, SSIM_K2 = 0.01, 0.03
+
+
+def _import_flip() -> ModuleType:
+    """``flip_evaluator`` with its bundled OpenMP runtime at one thread (it reads
+    ``OMP_NUM_THREADS`` once, when loaded; the variable is restored afterwards, so torch is not
+    affected): on evaluation-sized images more threads gain little, and on a loaded shared CPU
+    spinning OpenMP workers made each call 6-10x slower (measured at 64 x 64)."""
+    if "flip_evaluator" in sys.modules:
+        return sys.modules["flip_evaluator"]
+    before = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = "1"
+    try:
+        return importlib.import_module("flip_evaluator")
+    finally:
+        if before is None:
+            del os.environ["OMP_NUM_THREADS"]
+        else:
+            os.environ["OMP_NUM_THREADS"] = before
+
+
+flip_evaluator = _import_flip()
 
 
 def _pair(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -32,23 +65,47 @@ def _pair(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def relmse(x: np.ndarray, y: np.ndarray) -> float:
+def trimmed_mean(values: np.ndarray, trim: float) -> float:
+    """Mean of ``values`` (flattened) without its floor(trim * n) smallest and largest entries
+    (``scipy.stats.trim_mean`` semantics); ``trim`` in [0, 0.5)."""
+    if not 0.0 <= trim < 0.5:
+        raise ValueError(f"trim must be in [0, 0.5), got {trim}")
+    v = np.asarray(values, dtype=np.float64).ravel()
+    k = int(trim * v.size)
+    if k:
+        v = np.partition(v, (k, v.size - k - 1))[k : v.size - k]
+    return float(v.mean())
+
+
+def relative_squared_error(d: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
+    """Trimmed mean of d^2 / (y^2 + 0.01): an error image ``d`` relative to reference ``y``."""
+    d, y = _pair(d, y)
+    return trimmed_mean((d**2 / (y**2 + EPS)).mean(axis=-1), trim)
+
+
+def relmse(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     """Relative MSE of ``x`` against reference ``y`` (linear values)."""
     x, y = _pair(x, y)
-    return float(np.mean((x - y) ** 2 / (y**2 + EPS)))
+    return relative_squared_error(x - y, y, trim)
 
 
-def mape(x: np.ndarray, y: np.ndarray) -> float:
+def mse(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
+    """Mean squared error of ``x`` against reference ``y`` (linear values)."""
+    x, y = _pair(x, y)
+    return trimmed_mean(((x - y) ** 2).mean(axis=-1), trim)
+
+
+def mape(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     """Mean absolute percentage error (as a fraction) of ``x`` against reference ``y``."""
     x, y = _pair(x, y)
-    return float(np.mean(np.abs(x - y) / (np.abs(y) + EPS)))
+    return trimmed_mean((np.abs(x - y) / (np.abs(y) + EPS)).mean(axis=-1), trim)
 
 
-def psnr(x: np.ndarray, y: np.ndarray) -> float:
+def psnr(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     """PSNR in dB of tone-mapped ``x`` against tone-mapped ``y`` (peak 1), at most ``PSNR_CAP_DB``."""
     x, y = _pair(x, y)
-    mse = float(np.mean((metric_tonemap(x) - metric_tonemap(y)) ** 2))
-    return PSNR_CAP_DB if mse <= 10.0 ** (-PSNR_CAP_DB / 10.0) else 10.0 * np.log10(1.0 / mse)
+    err = trimmed_mean(((metric_tonemap(x) - metric_tonemap(y)) ** 2).mean(axis=-1), trim)
+    return PSNR_CAP_DB if err <= 10.0 ** (-PSNR_CAP_DB / 10.0) else float(10.0 * np.log10(1.0 / err))
 
 
 def _gaussian_kernel() -> np.ndarray:
@@ -67,7 +124,7 @@ def _blur(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     return sum(k * p[:, i : i + w] for i, k in enumerate(kernel))
 
 
-def ssim(x: np.ndarray, y: np.ndarray) -> float:
+def ssim(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     """Mean SSIM of tone-mapped ``x`` against tone-mapped ``y``; images at least 11 x 11."""
     x, y = _pair(x, y)
     if min(x.shape[:2]) < 2 * SSIM_RADIUS + 1:
@@ -82,4 +139,38 @@ def ssim(x: np.ndarray, y: np.ndarray) -> float:
     c1, c2 = SSIM_K1**2, SSIM_K2**2
     s = (2 * ux * uy + c1) * (2 * vxy + c2) / ((ux**2 + uy**2 + c1) * (vx + vy + c2))
     r = SSIM_RADIUS
-    return float(s[r:-r, r:-r].mean(axis=(0, 1)).mean())
+    return trimmed_mean(s[r:-r, r:-r].mean(axis=-1), trim)
+
+
+def flip_map(x: np.ndarray, y: np.ndarray, cfg: FlipConfig) -> np.ndarray:
+    """(H, W) HDR-FLIP error map of ``x`` against reference ``y``, values in [0, 1]."""
+    x, y = _pair(x, y)
+    if not (np.isfinite(x).all() and np.isfinite(y).all()):
+        raise ValueError("FLIP needs finite images; replace non-finite values first")
+    params = {"startExposure": cfg.start_exposure, "stopExposure": cfg.stop_exposure,
+              "numExposures": cfg.exposures, "ppd": cfg.ppd}
+    ref, test = (np.ascontiguousarray(np.maximum(a, 0.0), dtype=np.float32) for a in (y, x))
+    err, _, _ = flip_evaluator.evaluate(ref, test, "HDR", applyMagma=False, computeMeanError=False,
+                                        parameters=params)
+    return np.asarray(err, dtype=np.float64).reshape(x.shape[:2])
+
+
+def flip(x: np.ndarray, y: np.ndarray, cfg: FlipConfig, trim: float = 0.0) -> float:
+    """Mean HDR-FLIP error of ``x`` against reference ``y`` (0: indistinguishable)."""
+    return trimmed_mean(flip_map(x, y, cfg), trim)
+
+
+@dataclass(frozen=True)
+class Scores:
+    relmse: float
+    mse: float
+    mape: float
+    ssim: float
+    psnr: float
+    flip: float
+
+
+def score(x: np.ndarray, y: np.ndarray, cfg: FlipConfig, trim: float) -> Scores:
+    """Every metric of finite ``x`` against ``y``, each trimmed by ``trim``."""
+    return Scores(relmse=relmse(x, y, trim), mse=mse(x, y, trim), mape=mape(x, y, trim), ssim=ssim(x, y, trim),
+                  psnr=psnr(x, y, trim), flip=flip(x, y, cfg, trim))

@@ -1,9 +1,11 @@
-"""Flow ``extract-patches``: training items of a store -> augmented patch store."""
+"""Flow ``extract-patches``: training items of a store -> augmented patch store. The task runs
+on the Dask cluster at ``MCDP_DASK_ADDRESS`` when set."""
 from __future__ import annotations
 
 from prefect import flow, task
 
 from pipeline import progress
+from pipeline.flows.scaling import task_runner
 from pipeline.paths import RunPaths
 from pipeline.patches.extract import extract_patches as extract
 from pipeline.store import DatasetStore
@@ -17,12 +19,12 @@ def extract_task(store_path: str, config: RunConfig, out_path: str) -> dict:
     return extract(items, config.patches, out_path)
 
 
-@flow(name="extract-patches")
+@flow(name="extract-patches", task_runner=task_runner())
 def extract_patches(config: RunConfig, store_path: str | None = None, out_path: str | None = None) -> str:
     """Extract training patches from the store's training items; returns the patch store path."""
     paths = RunPaths.of(config)
     out = out_path or paths.patches
     progress.emit("patches", 0, 1)
-    extract_task(store_path or paths.store, config, out)
+    extract_task.submit(store_path or paths.store, config, out).result()
     progress.emit("patches", 1, 1)
     return out

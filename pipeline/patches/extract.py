@@ -1,11 +1,18 @@
-"""Random patch extraction from training items into a zarr v3 patch store.
+"""Patch extraction from training items into a zarr v3 patch store.
+
+Per item and total spp, ``uniform_fraction * per_item`` (rounded half up) origins are uniform and
+the rest come from dart throwing on the mean importance of each patch window (``importance``,
+``sampling``); every patch is then augmented (``augment``).
 
 Layout of the store (a zarr group): one float32 array per buffer name plus ``reference``, each
 (N, P, P, C) with chunks (16, P, P, C); ``spp`` (N,) int32 total spp, ``item`` (N,) int32 item
-index, ``origin`` (N, 2) int32 top-left (y, x) in the item before mirroring. Patches are written in
-the order items arrive; each item's patches depend only on (cfg.seed, item.index), never on the
-other items or their order. The store is built under a temporary name next to ``out_path`` and
-renamed into place when complete, so ``out_path`` is either absent, the previous store, or whole.
+index, ``origin`` (N, 2) int32 top-left (y, x) in the item before augmentation, ``importance``
+(N,) float32 the patch's window importance over the image's mean window importance, and
+``by_importance`` (N,) bool (False: a uniform patch). Attrs hold the counts (``sampling``,
+``augment``). Patches are written in the order items arrive; each item's patches depend only on
+(cfg.seed, item.index), never on the other items or their order. The store is built under a
+temporary name next to ``out_path`` and renamed into place when complete, so ``out_path`` is either
+absent, the previous store, or whole.
 """
 from __future__ import annotations
 
@@ -18,12 +25,21 @@ import numpy as np
 import zarr
 
 from pipeline.patches.augment import AugmentationStats, augment
+from pipeline.patches.importance import importance_map, window_means
+from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
 from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
 from schemas.run import PatchConfig
 
 CHUNK = 16
 FORMAT = "mcdp-patches"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Patches are buffered and written in whole chunks, about this many bytes per write.
+WRITE_BYTES = 32 * 2**20
+#: Per-patch arrays besides the images: name -> (trailing shape, dtype).
+PATCH_ATTRS: dict[str, tuple[tuple[int, ...], str]] = {
+    "spp": ((), "int32"), "item": ((), "int32"), "origin": ((2,), "int32"),
+    "importance": ((), "float32"), "by_importance": ((), "bool"),
+}
 
 
 def image_channels() -> dict[str, int]:
@@ -33,9 +49,23 @@ def image_channels() -> dict[str, int]:
     return out
 
 
-def item_patches(item: Item, cfg: PatchConfig, stats: AugmentationStats) -> Iterator[dict[str, np.ndarray]]:
+class SamplingStats:
+    """What extraction kept: dart counts and the mean relative importance per kind of patch."""
+
+    def __init__(self) -> None:
+        self.darts = DartStats()
+        self.importance: dict[str, list[float]] = {"uniform": [], "importance": []}
+
+    def as_dict(self) -> dict:
+        kept = {k: {"count": len(v), "mean_importance": float(np.mean(v)) if v else None}
+                for k, v in self.importance.items()}
+        return {**kept, "darts": self.darts.as_dict()}
+
+
+def item_patches(item: Item, cfg: PatchConfig, aug_stats: AugmentationStats,
+                 sampling: SamplingStats) -> Iterator[dict[str, np.ndarray]]:
     """``cfg.per_item`` augmented patches per total spp level of ``item``, each a dict of
-    (P, P, C) float32 images plus ``spp`` and ``origin``; seeded by (cfg.seed, item.index)."""
+    (P, P, C) float32 images plus the ``PATCH_ATTRS`` but ``item``; seeded by (cfg.seed, item.index)."""
     if item.reference is None:
         raise ValueError(f"item {item.index} has no reference; training items need one")
     height, width = item.reference.shape[:2]
@@ -43,34 +73,41 @@ def item_patches(item: Item, cfg: PatchConfig, stats: AugmentationStats) -> Iter
     if p > height or p > width:
         raise ValueError(f"patch size {p} exceeds item {item.index}'s {height}x{width}; lower patches.size")
     rng = np.random.default_rng([cfg.seed, item.index])
+    n_uniform = int(cfg.uniform_fraction * cfg.per_item + 0.5)
     for spp in item.total_spps:
         images = item.buffers(spp)
+        scores = window_means(importance_map(images), p)
+        relative = scores / max(float(scores.mean()), 1e-12)
+        origins = np.concatenate([
+            uniform_origins(scores, n_uniform, rng),
+            dart_throw(scores, cfg.per_item - n_uniform, rng, cfg.spacing * p, sampling.darts),
+        ])
         images["reference"] = item.reference
-        for _ in range(cfg.per_item):
-            y, x = int(rng.integers(0, height - p + 1)), int(rng.integers(0, width - p + 1))
-            patch, aug = augment({k: v[y:y + p, x:x + p] for k, v in images.items()}, rng)
-            stats.add(aug)
-            patch["spp"] = np.int32(spp)
-            patch["origin"] = np.array([y, x], dtype=np.int32)
+        for k, (y, x) in enumerate(origins):
+            patch, aug = augment({n: v[y:y + p, x:x + p] for n, v in images.items()}, rng, cfg.rotate)
+            aug_stats.add(aug)
+            by_importance = k >= n_uniform
+            sampling.importance["importance" if by_importance else "uniform"].append(float(relative[y, x]))
+            patch.update(spp=np.int32(spp), origin=np.array([y, x], dtype=np.int32),
+                         importance=np.float32(relative[y, x]), by_importance=np.bool_(by_importance))
             yield patch
 
 
 class _ChunkWriter:
-    """Appends patches to the group's arrays, one whole chunk at a time."""
+    """Appends patches to the group's arrays in whole chunks, about ``WRITE_BYTES`` at a time."""
 
     def __init__(self, group: zarr.Group, size: int):
         channels = image_channels()
-        self.arrays = {n: group.create_array(n, shape=(0, size, size, c), chunks=(CHUNK, size, size, c),
-                                             dtype="float32") for n, c in channels.items()}
-        self.arrays["spp"] = group.create_array("spp", shape=(0,), chunks=(CHUNK,), dtype="int32")
-        self.arrays["item"] = group.create_array("item", shape=(0,), chunks=(CHUNK,), dtype="int32")
-        self.arrays["origin"] = group.create_array("origin", shape=(0, 2), chunks=(CHUNK, 2), dtype="int32")
+        shapes = {n: ((size, size, c), "float32") for n, c in channels.items()} | PATCH_ATTRS
+        self.arrays = {n: group.create_array(n, shape=(0, *tail), chunks=(CHUNK, *tail), dtype=dtype)
+                       for n, (tail, dtype) in shapes.items()}
+        self.batch = CHUNK * max(1, WRITE_BYTES // (CHUNK * size * size * sum(channels.values()) * 4))
         self.pending: list[dict[str, np.ndarray]] = []
         self.count = 0
 
     def add(self, patch: dict[str, np.ndarray]) -> None:
         self.pending.append(patch)
-        if len(self.pending) == CHUNK:
+        if len(self.pending) == self.batch:
             self.flush()
 
     def flush(self) -> None:
@@ -91,7 +128,7 @@ def _nonfinite(patch: dict[str, np.ndarray]) -> int:
 def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
     group = zarr.open_group(path, mode="w", zarr_format=3)
     writer = _ChunkWriter(group, cfg.size)
-    aug_stats = AugmentationStats()
+    aug_stats, sampling = AugmentationStats(), SamplingStats()
     used, skipped, spps, nonfinite = [], [], set(), 0
     for item in items:
         if item.split != "train":
@@ -99,7 +136,7 @@ def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
             continue
         used.append(item.index)
         spps.update(item.total_spps)
-        for patch in item_patches(item, cfg, aug_stats):
+        for patch in item_patches(item, cfg, aug_stats, sampling):
             patch["item"] = np.int32(item.index)
             nonfinite += _nonfinite(patch)
             writer.add(patch)
@@ -109,7 +146,8 @@ def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
     stats = {
         "format": FORMAT, "version": FORMAT_VERSION, "config": cfg.model_dump(), "count": writer.count,
         "items": sorted(used), "skipped_items": sorted(skipped), "spps": sorted(spps),
-        "arrays": list(writer.arrays), "augment": aug_stats.as_dict(), "nonfinite": nonfinite,
+        "arrays": list(writer.arrays), "augment": aug_stats.as_dict(), "sampling": sampling.as_dict(),
+        "nonfinite": nonfinite,
     }
     group.attrs.update(stats)
     return stats

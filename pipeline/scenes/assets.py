@@ -28,10 +28,15 @@ def check_layer_tree(path: Path, root: Path) -> None:
         if current in seen:
             continue
         seen.add(current)
-        layer = Sdf.Layer.FindOrOpen(current)
+        try:
+            layer = Sdf.Layer.FindOrOpen(current)
+        except Exception as exc:  # pxr raises Tf.ErrorException with the parser's message
+            raise SceneError(f"cannot open USD stage {current}: {exc}") from exc
         if layer is None:
             continue  # missing layers are reported by Usd.Stage.Open
         for dep in layer.GetCompositionAssetDependencies():
+            if not dep:  # internal reference or payload: no other layer
+                continue
             absolute = layer.ComputeAbsolutePath(dep)
             check_inside(absolute, root, f"layer {dep!r} referenced from {current}:")
             pending.append(absolute)

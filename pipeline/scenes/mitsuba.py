@@ -1,11 +1,22 @@
-"""Scene loading, Mitsuba scene building and in-place perturbation.
+"""Scene loading and Mitsuba scene building.
 
-Traverse keys of a built scene (stable because the slot BSDFs come first in the scene dict and
-the scene is loaded with ``optimize=False``): ``sensor.to_world``, ``sensor.x_fov`` (degrees)
-and, per material slot, ``<slot>.base_color.value`` (Color3f, linear RGB),
-``<slot>.metallic.value`` and ``<slot>.roughness.value`` (Float)."""
+``build_scene`` registers what in-place perturbation needs (the converted scene and the base
+state of every slot and of the environment) under a token it sets as the scene's id, so
+``apply_perturbation(scene, perturbation)`` works on the scene object alone. The registry keeps
+the ``REGISTRY_SIZE`` most recently built scenes.
+
+Traverse keys of a built scene (stable: the scene is loaded with ``optimize=False`` and the slot
+BSDFs come first): ``sensor.to_world``, ``sensor.x_fov`` (degrees); per slot, under
+``principled_prefix(slot)``: ``base_color``, ``roughness``, ``metallic`` bitmaps (``.data``,
+``.to_uv``), ``spec_trans.value``, ``eta``, ``clearcoat.value``, ``clearcoat_gloss.value``;
+per mesh ``<key>.vertex_positions`` / ``vertex_normals``; per instance ``<key>__<i>.to_world``;
+the environment ``<key>.data`` (padded), ``.to_world``, ``.scale``."""
 from __future__ import annotations
 
+import math
+import uuid
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mitsuba as mi
@@ -13,18 +24,39 @@ import numpy as np
 
 from pipeline.render.variant import select_variant
 from pipeline.scenes.assets import check_inside
-from pipeline.scenes.converted import ConvertedScene, MeshData, SceneCamera
+from pipeline.scenes.converted import (ConvertedScene, EnvironmentData, InstancesData, MeshData,
+                                       ShapeGroupData)
+from pipeline.scenes.environment import EnvState, base_env, envmap_dict
 from pipeline.scenes.errors import SceneError
+from pipeline.scenes.framing import framing_camera
 from pipeline.scenes.library import BUILTIN_SCENES, builtin_scene_path
-from pipeline.scenes.usd import convert_stage, open_stage
-from schemas.perturbation import Perturbation
-
-__all__ = ["ConvertedScene", "apply_perturbation", "build_scene", "load_scene", "scene_slots"]
+from pipeline.scenes.slots import SlotState, base_state, slot_bsdf
+from pipeline.scenes.usd import convert_stage
+from pipeline.scenes.usd_stage import open_stage
+from schemas.spec import StageOptions
 
 SCENE_SUFFIXES = (".usd", ".usda", ".usdc")
-#: Sensor used when the stage has no camera: at the origin, looking along +Z.
-DEFAULT_CAMERA = SceneCamera(origin=(0.0, 0.0, 0.0), target=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0),
-                             fov_deg=45.0, aspect=1.0)
+REGISTRY_SIZE = 32
+
+
+@dataclass(eq=False)
+class SceneInfo:
+    """What ``apply_perturbation`` needs about a built scene: the conversion, the base state of
+    every slot and of the environment, snapshots of emitter parameters it changed (numpy), and
+    which slots / prims / lights it left away from their base state."""
+
+    conv: ConvertedScene
+    slot_states: dict[str, SlotState]
+    env: EnvState | None
+    base: dict[str, np.ndarray] = field(default_factory=dict)
+    changed_slots: set[str] = field(default_factory=set)
+    moved: set[str] = field(default_factory=set)
+    lit: set[str] = field(default_factory=set)
+    env_changed: bool = False
+    preview_sensor: object = None
+
+
+_REGISTRY: OrderedDict[str, SceneInfo] = OrderedDict()
 
 
 def _ensure_variant() -> None:
@@ -37,12 +69,15 @@ def _choices() -> str:
             f"{'/'.join(SCENE_SUFFIXES)} file")
 
 
-def load_scene(ref: str, root: str | Path | None = None) -> ConvertedScene:
-    """Convert a built-in scene (by name) or a USD file. With ``root``, a relative path is taken
-    relative to it, and the file, every layer it composes and every asset path it holds must lie
-    inside it (SceneError otherwise); built-in scenes are not confined."""
+def load_scene(ref: str, root: str | Path | None = None,
+               options: StageOptions | None = None) -> ConvertedScene:
+    """Convert a built-in scene (by name) or a USD file opened with ``options``. The file, every
+    layer it composes and every asset path it holds must lie inside the scene root (SceneError
+    otherwise): ``root`` when given (a relative ``ref`` is then taken relative to it), else the
+    file's directory; a built-in scene's root is its cache directory."""
     if ref in BUILTIN_SCENES:
-        return convert_stage(open_stage(builtin_scene_path(ref)))
+        path = builtin_scene_path(ref)
+        return convert_stage(open_stage(path, path.parent, options), options)
     path = Path(ref).expanduser()
     if root is not None:
         path = Path(root) / path
@@ -51,97 +86,118 @@ def load_scene(ref: str, root: str | Path | None = None) -> ConvertedScene:
         raise SceneError(f"unknown scene {ref!r}; {_choices()}")
     if not path.is_file():
         raise SceneError(f"scene file {path} not found; {_choices()}")
-    return convert_stage(open_stage(path, None if root is None else Path(root)))
+    return convert_stage(open_stage(path, Path(root) if root is not None else path.parent, options),
+                         options)
 
 
-def _look_at(origin, target, up) -> mi.ScalarTransform4f:
-    """Camera-to-world transform; SceneError for a zero view direction or an up vector
-    parallel to it (they would give a NaN matrix and a black image)."""
+def rolled_up(origin, target, up, roll_deg: float) -> np.ndarray:
+    """``up`` rotated by ``roll_deg`` about the view direction (right-hand rule about the
+    forward direction); SceneError for a zero view direction or an up vector parallel to it."""
     d = np.asarray(target, dtype=float) - np.asarray(origin, dtype=float)
-    if np.linalg.norm(d) < 1e-9 or np.linalg.norm(np.cross(d / np.linalg.norm(d), up)) < 1e-6:
+    u = np.asarray(up, dtype=float)
+    if np.linalg.norm(d) < 1e-9 or np.linalg.norm(np.cross(d / np.linalg.norm(d), u)) < 1e-6:
         raise SceneError(f"degenerate camera: origin {list(origin)}, target {list(target)}, "
                          f"up {list(up)} (target must differ from origin, up must not be parallel)")
+    k = d / np.linalg.norm(d)
+    c, s = math.cos(math.radians(roll_deg)), math.sin(math.radians(roll_deg))
+    return u * c + np.cross(k, u) * s + k * float(k @ u) * (1.0 - c)
+
+
+def look_at(origin, target, up, roll_deg: float = 0.0) -> mi.ScalarTransform4f:
+    """Camera-to-world transform (metres) with the up vector rolled by ``roll_deg``."""
+    rolled = rolled_up(origin, target, up, roll_deg)
     return mi.ScalarTransform4f().look_at(origin=[float(v) for v in origin],
                                           target=[float(v) for v in target],
-                                          up=[float(v) for v in up])
+                                          up=[float(v) for v in rolled])
 
 
-def _mesh(name: str, data: MeshData, bsdf: mi.BSDF) -> mi.Mesh:
+def _mesh(name: str, data: MeshData, bsdf: mi.BSDF, emission) -> mi.Mesh:
     props = mi.Properties()
     props["bsdf"] = bsdf
-    mesh = mi.Mesh(name, vertex_count=len(data.positions), face_count=len(data.faces),
-                   props=props, has_vertex_normals=data.normals is not None)
+    if emission is not None:
+        props["emitter"] = mi.load_dict({"type": "area", "radiance": {
+            "type": "rgb", "value": [float(c) for c in emission]}})
+    mesh = mi.Mesh(name, vertex_count=len(data.positions), face_count=len(data.faces), props=props,
+                   has_vertex_normals=data.normals is not None,
+                   has_vertex_texcoords=data.uvs is not None)
     params = mi.traverse(mesh)
     params["vertex_positions"] = mi.Float(data.positions.ravel())
     params["faces"] = mi.UInt32(data.faces.ravel())
     if data.normals is not None:
         params["vertex_normals"] = mi.Float(data.normals.ravel())
+    if data.uvs is not None:
+        params["vertex_texcoords"] = mi.Float(data.uvs.ravel())
     params.update()
     return mesh
 
 
-def mitsuba_dict(conv: ConvertedScene) -> dict:
-    """Scene dict with fresh Mitsuba objects (slot BSDFs first, then shapes and emitters);
-    every call gives objects that no other scene shares."""
+def _emitter(value: dict) -> dict:
+    return {k: mi.ScalarTransform4f(v) if isinstance(v, np.ndarray) else v for k, v in value.items()}
+
+
+def mitsuba_dict(conv: ConvertedScene, states: dict[str, SlotState], env: EnvState | None) -> dict:
+    """Scene dict with fresh Mitsuba objects (slot BSDFs first, then shape groups, shapes,
+    emitters and the environment); every call gives objects that no other scene shares."""
     _ensure_variant()
-    bsdfs = {slot: mi.load_dict(conv.scene_dict[slot]) for slot in conv.slots}
+    bsdfs = {slot: mi.load_dict(slot_bsdf(conv.scene_dict[slot], states[slot])) for slot in conv.slots}
     d: dict = {"type": "scene", **bsdfs}
     for key, value in conv.scene_dict.items():
         if key in bsdfs:
             continue
         if isinstance(value, MeshData):
-            d[key] = _mesh(key, value, bsdfs[value.slot])
+            d[key] = _mesh(key, value, bsdfs[value.slot], conv.scene_dict[value.slot].emission)
+        elif isinstance(value, ShapeGroupData):
+            d[key] = {"type": "shapegroup", **{k: _mesh(k, m, bsdfs[m.slot], None)
+                                               for k, m in value.meshes.items()}}
+        elif isinstance(value, InstancesData):
+            for i, to_world in enumerate(value.to_worlds):
+                d[f"{key}__{i}"] = {"type": "instance", "shape": {"type": "ref", "id": value.group},
+                                    "to_world": mi.ScalarTransform4f(to_world)}
+        elif isinstance(value, EnvironmentData):
+            d[key] = envmap_dict(env)
         else:
-            d[key] = {k: mi.ScalarTransform4f(v) if isinstance(v, np.ndarray) else v
-                      for k, v in value.items()}
+            d[key] = _emitter(value)
     return d
-
-
-def scene_slots(scene: mi.Scene | mi.SceneParameters) -> list[str]:
-    """Material slots of a scene built by ``build_scene`` (top-level principled BSDFs)."""
-    params = scene if isinstance(scene, mi.SceneParameters) else mi.traverse(scene)
-    suffix = ".base_color.value"
-    return sorted(k[: -len(suffix)] for k in params.keys()
-                  if k.endswith(suffix) and "." not in k[: -len(suffix)])
 
 
 def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict) -> mi.Scene:
     """Mitsuba scene: the converted content, a perspective sensor named ``sensor`` (the stage
-    camera, else ``DEFAULT_CAMERA``; horizontal fov), an hdrfilm of ``width`` x ``height`` pixels
-    with a box filter, an independent sampler and ``integrator``. Loaded with optimize=False.
-    The caller picks the film size; the stage's film aspect is ``conv.camera.aspect``."""
-    cam = conv.camera or DEFAULT_CAMERA
-    d = mitsuba_dict(conv)
+    camera, else a camera framing the scene; horizontal fov), an hdrfilm of ``width`` x
+    ``height`` pixels with a box filter, an independent sampler and ``integrator``. Loaded with
+    optimize=False and registered for ``apply_perturbation``. The caller picks the film size;
+    the stage's film aspect is ``conv.camera.aspect``."""
+    _ensure_variant()
+    cam = conv.camera or framing_camera(conv)
+    states = {slot: base_state(conv.scene_dict[slot]) for slot in conv.slots}
+    env_key = conv.environment_key()
+    env = base_env(conv.scene_dict[env_key]) if env_key else None
+    d = mitsuba_dict(conv, states, env)
     d["sensor"] = {
         "type": "perspective", "fov_axis": "x", "fov": cam.fov_deg,
-        "to_world": _look_at(cam.origin, cam.target, cam.up),
+        "to_world": look_at(cam.origin, cam.target, cam.up),
         "film": {"type": "hdrfilm", "width": width, "height": height,
                  "rfilter": {"type": "box"}, "pixel_format": "rgb"},
         "sampler": {"type": "independent"}}
     d["integrator"] = integrator
     scene = mi.load_dict(d, optimize=False)
-    missing = sorted(set(conv.slots) - set(scene_slots(scene)))
-    if missing:
-        raise SceneError(f"material slots {missing} are not exposed as '<slot>.base_color.value' "
-                         "by mi.traverse (the slot BSDFs must precede the shapes in the dict)")
+    token = f"mcdp-scene-{uuid.uuid4().hex}"
+    scene.set_id(token)
+    _REGISTRY[token] = SceneInfo(conv, states, env)
+    while len(_REGISTRY) > REGISTRY_SIZE:
+        _REGISTRY.popitem(last=False)
     return scene
 
 
-def apply_perturbation(scene: mi.Scene, perturbation: Perturbation) -> None:
-    """Set the camera (origin/target/up in metres, horizontal fov in degrees) and each named
-    slot's base_color/roughness/metallic in place (one ``params.update()``, no reload)."""
-    params = mi.traverse(scene)
-    if "sensor.to_world" not in params:
-        raise SceneError("scene has no sensor named 'sensor'; build it with build_scene")
-    slots = scene_slots(params)
-    unknown = sorted(set(perturbation.materials) - set(slots))
-    if unknown:
-        raise SceneError(f"unknown material slot(s) {unknown}; this scene's slots are {slots}")
-    cam = perturbation.camera
-    params["sensor.to_world"] = _look_at(cam.origin, cam.target, cam.up)
-    params["sensor.x_fov"] = float(cam.fov_deg)
-    for slot, material in perturbation.materials.items():
-        params[f"{slot}.base_color.value"] = mi.Color3f(*[float(c) for c in material.base_color])
-        params[f"{slot}.metallic.value"] = float(material.metallic)
-        params[f"{slot}.roughness.value"] = float(material.roughness)
-    params.update()
+def scene_info(scene: mi.Scene) -> SceneInfo:
+    """The registration of a scene built by ``build_scene``; SceneError for any other scene."""
+    info = _REGISTRY.get(scene.id())
+    if info is None:
+        raise SceneError("scene was not built by pipeline.scenes.build_scene (or is one of more "
+                         f"than {REGISTRY_SIZE} scenes built since); build it with build_scene")
+    return info
+
+
+def scene_slots(scene: mi.Scene) -> list[str]:
+    """Material slots of a scene built by ``build_scene``, sorted."""
+    return sorted(scene_info(scene).conv.slots)
+

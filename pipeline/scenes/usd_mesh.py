@@ -1,24 +1,48 @@
-"""UsdGeom.Mesh -> world-space triangles: fan triangulation of any polygon counts, holeIndices
-dropped, leftHanded / mirrored winding fixed, vertex, faceVarying, uniform and constant normals
-(indexed primvars flattened). Faces must be convex (fan triangulation)."""
+"""Polygons -> world-space triangles: any polygon counts (convex faces fanned, concave ones ear
+clipped), holeIndices dropped, leftHanded / mirrored winding fixed, normals and UVs of any
+interpolation (vertex, varying, faceVarying, uniform, constant; indexed primvars flattened).
+Meshes without UVs get box-projected UVs in metres (the dominant axis of each triangle)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom
 
 from pipeline.scenes.converted import MeshData
+
+#: Names tried, in order, for the UV primvar when the material names none.
+UV_NAMES = ("st", "st0", "st_0", "UVMap", "uv", "map1")
+_TEXCOORD_TYPES = (Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.Float2Array,
+                   Sdf.ValueTypeNames.TexCoord2dArray, Sdf.ValueTypeNames.Double2Array)
+
+
+@dataclass(frozen=True, eq=False)
+class Polygons:
+    """A polygon mesh in prim-local coordinates: ``points`` (P, 3), ``counts`` (F,) corners per
+    face, ``indices`` (C,) point per corner, optional ``normals`` (N, 3) and ``uvs`` (U, 2) (USD
+    convention, t up) with their interpolation tokens; ``holes`` face indices to drop."""
+
+    points: np.ndarray
+    counts: np.ndarray
+    indices: np.ndarray
+    normals: np.ndarray | None = None
+    normal_interp: str = UsdGeom.Tokens.vertex
+    uvs: np.ndarray | None = None
+    uv_interp: str = UsdGeom.Tokens.vertex
+    left_handed: bool = False
+    holes: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class Triangles:
-    """Triangulated mesh: ``positions`` (E, 3) and ``normals`` (E, 3) or None per element (a
-    point when normals are per point or absent, a face corner otherwise), ``tris`` (T, 3)
-    element indices, counter-clockwise; ``tri_face`` (T,) the USD face each triangle comes from."""
+    """Triangulated mesh: per element (a unique (point, normal, uv) combination) ``positions``
+    (E, 3), ``normals`` (E, 3) or None, ``uvs`` (E, 2) (Mitsuba convention); ``tris`` (T, 3)
+    element indices, counter-clockwise; ``tri_face`` (T,) the polygon each triangle comes from."""
 
     positions: np.ndarray
     normals: np.ndarray | None
+    uvs: np.ndarray
     tris: np.ndarray
     tri_face: np.ndarray
 
@@ -28,46 +52,29 @@ def _array(value, dtype, width: int | None = None) -> np.ndarray:
     return arr.reshape(-1, width) if width else arr.reshape(-1)
 
 
-def _fan(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Corner triplets (T, 3) of the fan triangulation of faces with ``counts`` corners, and the
-    face of each triangle."""
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    ntri = np.maximum(counts - 2, 0)
-    tri_face = np.repeat(np.arange(len(counts)), ntri)
-    first_tri = np.cumsum(ntri) - ntri
-    k = np.arange(int(ntri.sum())) - np.repeat(first_tri, ntri) + 1
-    c0 = starts[tri_face]
-    return np.stack([c0, c0 + k, c0 + k + 1], axis=1), tri_face
-
-
-def _normals(mesh: UsdGeom.Mesh, time: Usd.TimeCode) -> tuple[np.ndarray | None, str]:
-    primvar = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("normals")
-    if primvar and primvar.HasAuthoredValue():
-        return _array(primvar.ComputeFlattened(time), np.float64, 3), primvar.GetInterpolation()
-    values = mesh.GetNormalsAttr().Get(time)
-    if values is None or len(values) == 0:
+def _primvar(mesh: UsdGeom.Mesh, name: str, time: Usd.TimeCode, width: int):
+    primvar = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(name)
+    if not primvar or not primvar.HasAuthoredValue():
         return None, ""
-    return _array(values, np.float64, 3), mesh.GetNormalsInterpolation()
+    return _array(primvar.ComputeFlattened(time), np.float64, width), primvar.GetInterpolation()
 
 
-#: Normal interpolations that need one vertex per face corner.
-PER_CORNER = (UsdGeom.Tokens.faceVarying, UsdGeom.Tokens.uniform, UsdGeom.Tokens.constant)
+def uv_primvar_name(mesh: UsdGeom.Mesh, preferred: str | None) -> str | None:
+    """The UV primvar to use: ``preferred`` if authored, else the first of ``UV_NAMES``, else the
+    first texture-coordinate typed primvar; None when the mesh has none."""
+    api = UsdGeom.PrimvarsAPI(mesh)
+    for name in ([preferred] if preferred else []) + list(UV_NAMES):
+        if api.HasPrimvar(name) and api.GetPrimvar(name).HasAuthoredValue():
+            return name
+    for primvar in api.GetPrimvarsWithAuthoredValues():
+        if primvar.GetTypeName() in _TEXCOORD_TYPES:
+            return primvar.GetPrimvarName()
+    return None
 
 
-def _corner_source(interp: str, counts: np.ndarray) -> np.ndarray:
-    """Index into the normals array for each face corner."""
-    n_corners = int(counts.sum())
-    if interp == UsdGeom.Tokens.faceVarying:
-        return np.arange(n_corners)
-    if interp == UsdGeom.Tokens.uniform:
-        return np.repeat(np.arange(len(counts)), counts)
-    return np.zeros(n_corners, dtype=np.int64)
-
-
-def triangulate(mesh: UsdGeom.Mesh, world: np.ndarray, time: Usd.TimeCode,
-                warnings: list[str]) -> Triangles | None:
-    """Triangles of ``mesh`` transformed by the 4x4 column-vector matrix ``world`` (USD local ->
-    Mitsuba world, metres). Returns None (with a warning) for an empty or malformed mesh."""
+def mesh_polygons(mesh: UsdGeom.Mesh, time: Usd.TimeCode, uv_name: str | None,
+                  warnings: list[str]) -> Polygons | None:
+    """The polygons of a UsdGeom.Mesh at ``time``; None (with a warning) when malformed."""
     path = mesh.GetPath()
     points = _array(mesh.GetPointsAttr().Get(time), np.float64, 3)
     counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
@@ -77,47 +84,163 @@ def triangulate(mesh: UsdGeom.Mesh, world: np.ndarray, time: Usd.TimeCode,
         warnings.append(f"mesh {path}: faceVertexCounts/faceVertexIndices do not match its "
                         f"{len(points)} points; mesh skipped")
         return None
+    normals, n_interp = _primvar(mesh, "normals", time, 3)
+    if normals is None:
+        values = mesh.GetNormalsAttr().Get(time)
+        if values is not None and len(values):
+            normals, n_interp = _array(values, np.float64, 3), mesh.GetNormalsInterpolation()
+    name = uv_primvar_name(mesh, uv_name)
+    uvs, uv_interp = _primvar(mesh, name, time, 2) if name else (None, "")
+    return Polygons(points, counts, indices, normals, n_interp, uvs, uv_interp,
+                    mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded,
+                    _array(mesh.GetHoleIndicesAttr().Get(time), np.int64))
+
+
+def _is_convex(pts: np.ndarray) -> np.ndarray:
+    """(n, k, 3) polygons -> (n,) True where every corner turns the same way (Newell normal)."""
+    nxt = np.roll(pts, -1, axis=1)
+    normal = np.cross(pts, nxt).sum(axis=1)
+    turn = np.einsum("nkc,nc->nk", np.cross(nxt - pts, np.roll(pts, -2, axis=1) - nxt), normal)
+    return np.all(turn >= -1e-9 * np.abs(turn).max(axis=1, keepdims=True), axis=1)
+
+
+def _ear_clip(pts: np.ndarray) -> list[tuple[int, int, int]]:
+    """Triangles (local corner indices, counter-clockwise about the Newell normal) of one simple
+    polygon ``pts`` (k, 3)."""
+    n = np.cross(pts, np.roll(pts, -1, axis=0)).sum(axis=0)
+    n = n / max(float(np.linalg.norm(n)), 1e-300)
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u = u / np.linalg.norm(u)
+    p2 = np.stack([pts @ u, pts @ np.cross(n, u)], axis=1)  # (u, n x u, n) is right-handed
+    remaining, out = list(range(len(pts))), []
+
+    def cross(a, b, c) -> float:
+        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    guard = 0
+    while len(remaining) > 3 and guard < len(pts) ** 2:
+        guard += 1
+        for j in range(len(remaining)):
+            i0, i1, i2 = remaining[j - 1], remaining[j], remaining[(j + 1) % len(remaining)]
+            a, b, c = p2[i0], p2[i1], p2[i2]
+            if cross(a, b, c) <= 0:
+                continue
+            if any(cross(a, b, p2[m]) >= 0 and cross(b, c, p2[m]) >= 0 and cross(c, a, p2[m]) >= 0
+                   for m in remaining if m not in (i0, i1, i2)):  # another corner inside or on it
+                continue
+            out.append((i0, i1, i2))
+            remaining.pop(j)
+            break
+        else:  # degenerate polygon: fan the rest
+            break
+    out += [(remaining[0], remaining[k], remaining[k + 1]) for k in range(1, len(remaining) - 1)]
+    return out
+
+
+def _triangulate_faces(points: np.ndarray, counts: np.ndarray, indices: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Corner triplets (T, 3) and the face of each triangle: fans for triangles and convex faces,
+    ear clipping for concave ones."""
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    tris, faces = [], []
+    for k in np.unique(counts[counts >= 3]):
+        sel = np.flatnonzero(counts == k)
+        corner = starts[sel][:, None] + np.arange(k)
+        convex = np.ones(len(sel), bool) if k == 3 else _is_convex(points[indices[corner]])
+        fan = np.stack([np.zeros(k - 2, np.int64), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+        tris.append(corner[convex][:, fan].reshape(-1, 3))
+        faces.append(np.repeat(sel[convex], k - 2))
+        for row, face in zip(corner[~convex], sel[~convex]):
+            local = np.array(_ear_clip(points[indices[row]]), dtype=np.int64).reshape(-1, 3)
+            tris.append(row[local])
+            faces.append(np.full(len(local), face))
+    if not tris:
+        return np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
+    return np.concatenate(tris), np.concatenate(faces)
+
+
+def _source(interp: str, counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Index into a primvar array for each face corner."""
+    if interp == UsdGeom.Tokens.faceVarying:
+        return np.arange(len(indices))
+    if interp == UsdGeom.Tokens.uniform:
+        return np.repeat(np.arange(len(counts)), counts)
+    if interp == UsdGeom.Tokens.constant:
+        return np.zeros(len(indices), dtype=np.int64)
+    return indices  # vertex, varying
+
+
+def _expected(interp: str, poly: Polygons) -> int:
+    return {UsdGeom.Tokens.faceVarying: len(poly.indices), UsdGeom.Tokens.uniform: len(poly.counts),
+            UsdGeom.Tokens.constant: 1}.get(interp, len(poly.points))
+
+
+def _box_uv(positions: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """World positions (E, 3) projected along their dominant ``axis`` (E,) -> (E, 2) metres."""
+    pick = np.array([[2, 1], [0, 2], [0, 1]])[axis]
+    return np.take_along_axis(positions, pick, axis=1)
+
+
+def triangulate(poly: Polygons, world: np.ndarray, label: str,
+                warnings: list[str]) -> Triangles | None:
+    """Triangles of ``poly`` transformed by the 4x4 column-vector matrix ``world`` (local ->
+    Mitsuba world, metres). Returns None (with a warning) when no triangle is left."""
+    counts, indices = poly.counts, poly.indices
     if np.any(counts < 3):
-        warnings.append(f"mesh {path}: {int(np.sum(counts < 3))} faces with fewer than 3 "
-                        "vertices dropped")
-    corners, tri_face = _fan(counts)
-    holes = _array(mesh.GetHoleIndicesAttr().Get(time), np.int64)
-    if len(holes):
-        keep = ~np.isin(tri_face, holes)
+        warnings.append(f"{label}: {int(np.sum(counts < 3))} faces with fewer than 3 vertices dropped")
+    corners, tri_face = _triangulate_faces(poly.points, counts, indices)
+    if poly.holes is not None and len(poly.holes):
+        keep = ~np.isin(tri_face, poly.holes)
         corners, tri_face = corners[keep], tri_face[keep]
     if len(corners) == 0:
-        warnings.append(f"mesh {path}: no triangles; mesh skipped")
+        warnings.append(f"{label}: no triangles; mesh skipped")
         return None
     linear = world[:3, :3]
-    if (mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded) != (np.linalg.det(linear) < 0):
+    if poly.left_handed != (np.linalg.det(linear) < 0):
         corners = corners[:, [0, 2, 1]]
+    points = poly.points @ linear.T + world[:3, 3]
 
-    normals, interp = _normals(mesh, time)
-    expected = {UsdGeom.Tokens.faceVarying: len(indices), UsdGeom.Tokens.uniform: len(counts),
-                UsdGeom.Tokens.constant: 1}.get(interp, len(points))
-    if normals is not None and len(normals) != expected:
-        warnings.append(f"mesh {path}: {len(normals)} {interp} normals, expected {expected}; "
-                        "normals ignored (flat shading)")
+    normals = poly.normals
+    if normals is not None and len(normals) != _expected(poly.normal_interp, poly):
+        warnings.append(f"{label}: {len(normals)} {poly.normal_interp} normals, expected "
+                        f"{_expected(poly.normal_interp, poly)}; normals ignored (flat shading)")
         normals = None
-    if normals is not None and interp in PER_CORNER:  # unweld: one element per face corner
-        positions, normals, element = points[indices], normals[_corner_source(interp, counts)], corners
-    else:
-        positions, element = points, indices[corners]
-
-    positions = positions @ linear.T + world[:3, 3]
     if normals is not None:
         normals = normals @ np.linalg.inv(linear)
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         if np.any(~np.isfinite(length) | (length < 1e-12)):
-            warnings.append(f"mesh {path}: zero or non-finite normals; normals ignored (flat shading)")
+            warnings.append(f"{label}: zero or non-finite normals; normals ignored (flat shading)")
             normals = None
         else:
             normals = normals / length
-    return Triangles(positions, normals, element, tri_face)
+    uvs = poly.uvs
+    if uvs is not None and len(uvs) != _expected(poly.uv_interp, poly):
+        warnings.append(f"{label}: {len(uvs)} {poly.uv_interp} UVs, expected "
+                        f"{_expected(poly.uv_interp, poly)}; box-projected UVs used")
+        uvs = None
+
+    point_of = indices[corners]  # (T, 3)
+    n_of = (_source(poly.normal_interp, counts, indices)[corners] if normals is not None
+            else np.zeros_like(corners))
+    if uvs is not None:
+        uv_of = _source(poly.uv_interp, counts, indices)[corners]
+    else:
+        p = points[point_of]
+        face_n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        uv_of = np.repeat(np.argmax(np.abs(face_n), axis=1)[:, None], 3, axis=1)
+    keys = np.stack([point_of.ravel(), n_of.ravel(), uv_of.ravel()], axis=1)
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    positions = points[unique[:, 0]]
+    if uvs is not None:
+        uv = uvs[unique[:, 2]] * [1.0, -1.0] + [0.0, 1.0]
+    else:
+        uv = _box_uv(positions, unique[:, 2]) * [1.0, -1.0] + [0.0, 1.0]
+    return Triangles(positions, None if normals is None else normals[unique[:, 1]], uv,
+                     inverse.reshape(-1, 3), tri_face)
 
 
 def split_by_slot(tri: Triangles, face_slot: np.ndarray, slots: list[str]) -> list[MeshData]:
-    """One compact ``MeshData`` per slot used: ``face_slot`` (F,) indexes ``slots`` per USD face."""
+    """One compact ``MeshData`` per slot used: ``face_slot`` (F,) indexes ``slots`` per face."""
     out = []
     tri_slot = face_slot[tri.tri_face]
     for i, slot in enumerate(slots):
@@ -127,5 +250,6 @@ def split_by_slot(tri: Triangles, face_slot: np.ndarray, slots: list[str]) -> li
         used, inverse = np.unique(sel.ravel(), return_inverse=True)
         normals = None if tri.normals is None else tri.normals[used].astype(np.float32)
         out.append(MeshData(slot, tri.positions[used].astype(np.float32),
-                            inverse.reshape(-1, 3).astype(np.uint32), normals))
+                            inverse.reshape(-1, 3).astype(np.uint32), normals,
+                            tri.uvs[used].astype(np.float32)))
     return out

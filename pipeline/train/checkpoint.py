@@ -1,9 +1,10 @@
 """Checkpoints and the inference-side ``Denoiser``.
 
 A checkpoint is a ``torch.save`` dict of plain types (loadable with ``weights_only=True``):
-``version``, ``state_dict``, ``config`` (TrainingConfig dump), ``features``
-(the pre-processor's channel layout), ``standardizer`` (mean/std lists), ``steps`` and ``extra``
-(training summary). It is self-contained: denoising needs no patch store.
+``version``, ``config`` (TrainingConfig dump), ``features`` (the pre-processor's channel layout),
+``state_dict`` (network weights and normalisation statistics), ``steps`` and ``extra`` (training
+summary). It is self-contained: denoising needs no patch store. A resumable checkpoint also has
+``training`` (``state.training_payload``).
 """
 from __future__ import annotations
 
@@ -15,31 +16,33 @@ from collections.abc import Mapping
 import numpy as np
 import torch
 
+from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
-from pipeline.train.model import KPCN
-from pipeline.train.preprocess import FEATURES, IN_CHANNELS, INPUT_BUFFERS, Standardizer, network_inputs, to_tensors
+from pipeline.train.model import DenoisingNet
+from pipeline.train.preprocess import INPUT_BUFFERS, feature_layout, sanitize, to_tensors
+from pipeline.train.tiling import tiled
 from schemas.run import TrainingConfig
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+#: Default tile core of ``Denoiser.denoise`` (pixels per side).
+TILE = 512
 log = logging.getLogger(__name__)
 
 
-def build_model(cfg: TrainingConfig) -> KPCN:
-    return KPCN(IN_CHANNELS, kernel_size=cfg.kernel_size, blocks=cfg.blocks, channels=cfg.channels)
-
-
-def save_checkpoint(path: str, model: KPCN, cfg: TrainingConfig, standardizer: Standardizer, steps: int,
-                    extra: dict | None = None) -> None:
-    """Write atomically: a temporary file in the same directory, then ``os.replace``."""
+def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: int, extra: dict | None = None,
+                    training: dict | None = None) -> None:
+    """Write atomically (a temporary file in the same directory, then ``os.replace``);
+    ``training`` makes it resumable (see the module doc)."""
     payload = {
         "version": CHECKPOINT_VERSION,
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "config": cfg.model_dump(),
-        "features": dict(FEATURES),
-        "standardizer": standardizer.state(),
+        "features": feature_layout(cfg.color_features),
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "steps": steps,
         "extra": extra or {},
     }
+    if training is not None:
+        payload["training"] = training
     tmp = f"{path}.tmp-{uuid.uuid4().hex[:8]}"
     try:
         torch.save(payload, tmp)
@@ -49,38 +52,60 @@ def save_checkpoint(path: str, model: KPCN, cfg: TrainingConfig, standardizer: S
             os.remove(tmp)
 
 
+def read_checkpoint(path: str) -> dict:
+    """The checkpoint dict, after checking it is one this code can use."""
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    if ckpt.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')}, this code reads {CHECKPOINT_VERSION}")
+    cfg = TrainingConfig.model_validate(ckpt["config"])
+    if ckpt["features"] != feature_layout(cfg.color_features):
+        raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes "
+                         f"{feature_layout(cfg.color_features)}")
+    return ckpt
+
+
+def check_buffers(buffers: Mapping[str, np.ndarray]) -> tuple[int, int]:
+    """(H, W) shared by the ``INPUT_BUFFERS`` of ``buffers``; a ValueError names any that is
+    missing or whose shape is not (H, W, channels)."""
+    missing = [n for n in INPUT_BUFFERS if n not in buffers]
+    if missing:
+        raise ValueError(f"missing input buffers: {', '.join(missing)} (need {', '.join(INPUT_BUFFERS)})")
+    shapes = {n: tuple(np.shape(buffers[n])) for n in INPUT_BUFFERS}
+    h, w = shapes["color"][:2]
+    wrong = {n: s for n, s in shapes.items() if s != (h, w, FEATURE_CHANNELS[n.removesuffix("_var")])}
+    if wrong:
+        expected = {n: (h, w, FEATURE_CHANNELS[n.removesuffix("_var")]) for n in wrong}
+        raise ValueError(f"buffer shapes disagree with color {shapes['color']}: got {wrong}, expected {expected}")
+    return h, w
+
+
 class Denoiser:
     """A trained network with its pre-processing statistics, ready for full images."""
 
-    def __init__(self, model: KPCN, standardizer: Standardizer, cfg: TrainingConfig, steps: int,
-                 device: torch.device):
+    def __init__(self, model: DenoisingNet, cfg: TrainingConfig, steps: int, device: torch.device):
         self.model = model.to(device).eval()
-        self.standardizer = standardizer
         self.cfg = cfg
         self.steps = steps
         self.device = device
 
-    def denoise(self, buffers: Mapping[str, np.ndarray]) -> np.ndarray:
+    def denoise(self, buffers: Mapping[str, np.ndarray], tile: int = TILE) -> np.ndarray:
         """Denoised colour (H, W, 3) float32 from full-buffer estimates name -> (H, W, C) float32
-        (``Item.buffers(spp)``; extra keys are ignored). Non-finite inputs are zeroed (logged)."""
+        (``Item.buffers(spp)``; extra keys are ignored), in ``tiled`` cores of ``tile`` pixels.
+        Non-finite inputs are zeroed (logged)."""
+        check_buffers(buffers)
+        clean, bad = sanitize({k: buffers[k] for k in INPUT_BUFFERS})
+        if bad:
+            log.warning("denoise: replaced %d non-finite input values by 0", bad)
         with torch.no_grad():
-            tensors = to_tensors(buffers, INPUT_BUFFERS, self.device)
-            x, color, bad = network_inputs(tensors, self.standardizer)
-            if bad:
-                log.warning("denoise: replaced %d non-finite input values by 0", bad)
-            out = self.model(x, color)
-        return out[0].permute(1, 2, 0).cpu().numpy().astype(np.float32)
+            out = tiled(self.model, to_tensors(clean, INPUT_BUFFERS), tile, self.model.radius,
+                        self.model.alignment, self.device)
+        return out[0].permute(1, 2, 0).numpy().astype(np.float32)
 
 
 def load_denoiser(path: str, device: str = "cpu") -> Denoiser:
     """Rebuild the ``Denoiser`` saved at ``path`` on ``device`` ('cpu', 'cuda' or 'auto')."""
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    if ckpt.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')}, this code reads {CHECKPOINT_VERSION}")
-    if ckpt["features"] != FEATURES:
-        raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes {FEATURES}")
+    ckpt = read_checkpoint(path)
     cfg = TrainingConfig.model_validate(ckpt["config"])
-    model = build_model(cfg)
+    model = DenoisingNet(cfg)
     model.load_state_dict(ckpt["state_dict"])
-    return Denoiser(model, Standardizer.from_state(ckpt["standardizer"]), cfg, int(ckpt["steps"]),
-                    resolve_device(device))
+    return Denoiser(model, cfg, int(ckpt["steps"]), resolve_device(device))

@@ -1,7 +1,7 @@
-"""Per-pixel kernel application (kernel-predicting reconstruction, seed §4.3.2).
+"""Per-pixel kernels (kernel-predicting reconstruction, seed §4.3.2): normalisation and application.
 
 Kernels are (N, k*k, H, W): channel j = dy * k + dx weights the neighbour at offset
-(dy - k // 2, dx - k // 2), the order of ``F.unfold``. Colour is linear (N, 3, H, W).
+(dy - k // 2, dx - k // 2), the order of ``F.unfold``. Colour is linear (N, C, H, W).
 """
 from __future__ import annotations
 
@@ -9,11 +9,23 @@ import math
 
 import torch
 import torch.nn.functional as F
+from torch import nn
+
+#: Floor of the L2 norm and of |sum| in the 'l2' and 'sum' normalisations.
+NORM_EPS = 1e-6
 
 
-def softmax_kernels(logits: torch.Tensor) -> torch.Tensor:
-    """(N, k*k, H, W) logits -> positive weights summing to 1 over each pixel's kernel."""
-    return torch.softmax(logits, dim=1)
+def normalize_kernels(weights: torch.Tensor, mode: str) -> torch.Tensor:
+    """(N, k*k, H, W) raw weights -> kernels. 'softmax' (eq. 4.13): positive, sum 1; 'l2' (eq. 4.14):
+    unit L2 norm; 'sum': divided by their sum (sign kept, |sum| floored at ``NORM_EPS``)."""
+    if mode == "softmax":
+        return torch.softmax(weights, dim=1)
+    if mode == "l2":
+        return weights / weights.norm(dim=1, keepdim=True).clamp_min(NORM_EPS)
+    if mode == "sum":
+        s = weights.sum(dim=1, keepdim=True)
+        return weights / torch.where(s < 0, s.clamp_max(-NORM_EPS), s.clamp_min(NORM_EPS))
+    raise ValueError(f"unknown kernel normalisation {mode!r}; use softmax, l2 or sum")
 
 
 def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "reflect") -> torch.Tensor:
@@ -29,3 +41,10 @@ def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "re
     padded = F.pad(color, (r, r, r, r), mode=padding)
     neighbours = F.unfold(padded, k).view(n, c, k * k, h, w)
     return (neighbours * kernels.unsqueeze(1)).sum(dim=2)
+
+
+class KernelFilter(nn.Module):
+    """``apply_kernels`` as a layer (so cost counting sees it): 2 k^2 FLOPs per channel and pixel."""
+
+    def forward(self, color: torch.Tensor, kernels: torch.Tensor) -> torch.Tensor:
+        return apply_kernels(color, kernels)

@@ -1,107 +1,185 @@
-"""Training loop: Adam on MAPE over random patch batches, until ``steps`` or ``time_budget_s``.
+"""Training loop: Adam over random patch batches, phases and learning rate from ``schedule``,
+until ``total_steps`` or ``time_budget_s`` (or early stopping), resumable.
 
-Writes OUT_DIR/model.pt (checkpoint, see ``checkpoint``) and OUT_DIR/loss.json (per-step loss
-curve and a summary). The learning rate follows a cosine from ``learning_rate`` to 0 over the
-run's progress, max(step / steps, elapsed / time_budget_s), so a time-limited run also anneals.
+Writes into OUT_DIR: ``last.pt`` (resumable checkpoint, every ``checkpoint_every`` steps and at
+the end), ``best.pt`` (the best validation relMSE so far; only with validation items, checked
+every ``validate_every`` steps and at the end), ``model.pt`` (the run's result, written at the
+end: the best validated model, else the last) and the loss curves (``curves``). When OUT_DIR
+already holds a ``last.pt`` of the same configuration (up to ``time_budget_s`` and ``device``)
+and patch store, the run continues from it: seeded CPU runs then follow exactly the loss curve
+of an uninterrupted run. A finished run returns at once.
 """
 from __future__ import annotations
 
-import json
-import math
+import logging
 import os
+import pickle
 import time
-import uuid
 from collections.abc import Callable, Iterator
 
 import numpy as np
 import torch
 
 from pipeline.patches.dataset import PatchChunks, iterate_batches
-from pipeline.train.checkpoint import build_model, save_checkpoint
+from pipeline.train.checkpoint import Denoiser, read_checkpoint, save_checkpoint
+from pipeline.train.curves import write_curves
 from pipeline.train.device import resolve_device
-from pipeline.train.loss import mape
-from pipeline.train.preprocess import (
-    INPUT_BUFFERS, Standardizer, features, fit_standardizer, network_inputs, sanitize, to_tensors,
-)
+from pipeline.train.loss import LOSSES
+from pipeline.train.model import DenoisingNet
+from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
+from pipeline.train.schedule import phase_at
+from pipeline.train.state import RunState, restore, training_payload
+from pipeline.train.validate import Validation, validate, validation_items
 from schemas.run import TrainingConfig
 
-#: Standardisation statistics use at most this many chunks (16 patches each), evenly spaced.
+#: Normalisation statistics use at most this many chunks (16 patches each), evenly spaced.
 STATS_MAX_CHUNKS = 128
-CHECKPOINT_NAME = "model.pt"
-LOSS_NAME = "loss.json"
+CHECKPOINT_NAME, LAST_NAME, BEST_NAME = "model.pt", "last.pt", "best.pt"
+#: Config fields that do not change a run's trajectory: a run may resume under other values.
+RESUMABLE_CHANGES = {"time_budget_s", "device"}
+log = logging.getLogger(__name__)
 
 #: progress(step, loss) after each optimiser step.
 Progress = Callable[[int, float], None]
 
 
-def _feature_batches(chunks: PatchChunks, device: torch.device) -> Callable[[], Iterator[torch.Tensor]]:
+def fit_normalizers(model: DenoisingNet, chunks: PatchChunks, method: str, device: torch.device) -> None:
+    """Fit every scale's normaliser on (up to ``STATS_MAX_CHUNKS`` chunks of) the patch store."""
     picks = np.unique(np.linspace(0, len(chunks) - 1, min(len(chunks), STATS_MAX_CHUNKS)).round().astype(int))
 
-    def batches() -> Iterator[torch.Tensor]:
-        for i in picks:
-            clean, _ = sanitize(to_tensors(chunks[int(i)], INPUT_BUFFERS, device))
-            yield features(clean)
+    for scale, net in enumerate(model.nets):
+        def batches(scale: int = scale) -> Iterator[torch.Tensor]:
+            for i in picks:
+                clean, _ = sanitize(chunks[int(i)])
+                yield model.scale_features(to_tensors(clean, INPUT_BUFFERS, device))[scale]
 
-    return batches
-
-
-def fit_patch_standardizer(chunks: PatchChunks, device: torch.device) -> Standardizer:
-    """Feature statistics over (up to ``STATS_MAX_CHUNKS`` chunks of) the patch store."""
-    return fit_standardizer(_feature_batches(chunks, device))
+        net.normalizer.fit(batches, method)
 
 
-def _write_json(path: str, data: dict) -> None:
-    tmp = f"{path}.tmp-{uuid.uuid4().hex[:8]}"
-    with open(tmp, "w") as f:
-        json.dump(data, f)
-    os.replace(tmp, path)
+def _data_signature(chunks: PatchChunks) -> dict:
+    return {"count": chunks.count, "items": chunks.attrs.get("items"), "patches": chunks.attrs.get("config")}
 
 
-def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progress | None = None) -> str:
-    """Train a KPCN on the patch store at ``patch_store``; returns the checkpoint's path."""
-    start = time.monotonic()
-    torch.manual_seed(cfg.seed)
+def _resumable(path: str, cfg: TrainingConfig, data: dict) -> dict | None:
+    """The checkpoint at ``path`` if this run can continue from it."""
+    if not os.path.exists(path):
+        return None
+    try:
+        ckpt = read_checkpoint(path)
+        saved = TrainingConfig.model_validate(ckpt["config"])
+    except (ValueError, RuntimeError, KeyError, EOFError, pickle.UnpicklingError) as exc:
+        log.warning("not resuming from %s (%s); training afresh", path, exc)
+        return None
+    same = saved.model_dump(exclude=RESUMABLE_CHANGES) == cfg.model_dump(exclude=RESUMABLE_CHANGES)
+    if "training" not in ckpt or not same or ckpt["training"]["state"]["data"] != data:
+        log.warning("%s is from another configuration or patch store; training afresh", path)
+        return None
+    return ckpt
+
+
+class _Run:
+    """One training session: the model, its optimiser, and where it writes."""
+
+    def __init__(self, cfg: TrainingConfig, out_dir: str, model: DenoisingNet):
+        self.cfg, self.model, self.state = cfg, model, RunState()
+        self.optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+        self.last, self.best = os.path.join(out_dir, LAST_NAME), os.path.join(out_dir, BEST_NAME)
+
+    def save_last(self, summary: dict) -> None:
+        save_checkpoint(self.last, self.model, self.cfg, self.state.step, summary,
+                        training_payload(self.state, self.optimizer))
+
+    def validate(self, denoiser: Denoiser, items: list) -> bool:
+        """Validate, keep ``best.pt``; True when early stopping says stop."""
+        s = self.state
+        entry = {"step": s.step, **validate(denoiser, items)}
+        self.model.train()
+        s.validations.append(entry)
+        if s.best is None or entry["relmse"] < s.best["relmse"]:
+            s.best, s.stale = entry, 0
+            save_checkpoint(self.best, self.model, self.cfg, s.step, {"validation": entry})
+        else:
+            s.stale += 1
+        patience = self.cfg.early_stopping_patience
+        return patience is not None and s.stale >= patience
+
+
+def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progress | None = None,
+          validation: Validation = None) -> str:
+    """Train on the patch store at ``patch_store``; ``validation`` is a list of held-out Items or a
+    dataset store path (its complete 'validation' items). Returns the path of ``model.pt``."""
+    session_start = time.monotonic()
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
     chunks = PatchChunks(patch_store, (*INPUT_BUFFERS, "reference"))
-    standardizer = fit_patch_standardizer(chunks, device)
-    model = build_model(cfg).to(device)
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
-    batches = iterate_batches(chunks, cfg.batch_size, cfg.seed)
-    losses: list[float] = []
-    nonfinite = 0
+    items = validation_items(validation)
+    data = _data_signature(chunks)
+    torch.manual_seed(cfg.seed)
+    model = DenoisingNet(cfg).to(device)
+    run = _Run(cfg, out_dir, model)
+    ckpt = _resumable(run.last, cfg, data)
+    if ckpt:
+        model.load_state_dict(ckpt["state_dict"])
+        run.state = restore(ckpt, run.optimizer)
+        log.info("resuming %s at step %d", out_dir, run.state.step)
+    else:
+        fit_normalizers(model, chunks, cfg.normalization, device)
+        run.state = RunState(data=data)
+    result = os.path.join(out_dir, CHECKPOINT_NAME)
+    state = run.state
+    if state.stopped and os.path.exists(result):
+        return result
+    denoiser = Denoiser(model, cfg, 0, device) if items else None
+    batches = iterate_batches(chunks, cfg.batch_size, cfg.seed, start=state.step)
+    first_step, elapsed_before = state.step, state.elapsed_s
     model.train()
     train_start = time.monotonic()
-    step = 0
-    while step < cfg.steps:
-        elapsed = time.monotonic() - start
-        done = step / cfg.steps
-        if cfg.time_budget_s is not None:
-            done = max(done, elapsed / cfg.time_budget_s)
-        if done >= 1.0:
-            break
-        for group in optimizer.param_groups:
-            group["lr"] = cfg.learning_rate * 0.5 * (1.0 + math.cos(math.pi * done))
-        batch = to_tensors(next(batches), chunks.names, device)
-        x, color, bad = network_inputs(batch, standardizer)
-        reference, bad_ref = sanitize({"reference": batch["reference"]})
-        nonfinite += bad + bad_ref
-        loss = mape(model(x, color), reference["reference"])
-        optimizer.zero_grad(set_to_none=True)
+
+    def summary() -> dict:
+        train_s = time.monotonic() - train_start
+        return {"steps": state.step, "total_s": state.elapsed_s, "train_s": train_s,
+                "steps_per_s": (state.step - first_step) / train_s if train_s > 0 else 0.0,
+                "device": str(device), "patches": chunks.count, "nonfinite_replaced": state.nonfinite,
+                "final_loss": float(np.mean(state.losses[-20:])) if state.losses else None,
+                "phases": state.phases, "best": state.best, "stopped": state.stopped}
+
+    while not state.stopped:  # a run killed after it stopped only needs finishing
+        state.elapsed_s = elapsed_before + time.monotonic() - session_start
+        phase = phase_at(cfg, state.step, state.elapsed_s)
+        if phase.done:
+            state.stopped = "complete"
+            continue
+        if not state.phases or state.phases[-1][0] != phase.name:
+            state.phases.append([phase.name, state.step])
+        for group in run.optimizer.param_groups:
+            group["lr"] = phase.lr
+        arrays, bad = sanitize(next(batches))
+        batch = to_tensors(arrays, chunks.names, device)
+        loss = LOSSES[phase.loss](model(batch), batch["reference"])
+        run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        optimizer.step()
-        step += 1
-        losses.append(loss.item())
+        run.optimizer.step()
+        state.step += 1
+        state.nonfinite += bad
+        state.losses.append(loss.item())
         if progress is not None:
-            progress(step, losses[-1])
-    train_s = time.monotonic() - train_start
-    summary = {
-        "steps": step, "train_s": train_s, "total_s": time.monotonic() - start,
-        "steps_per_s": step / train_s if train_s > 0 else 0.0, "device": str(device),
-        "patches": chunks.count, "nonfinite_replaced": nonfinite,
-        "final_loss": float(np.mean(losses[-20:])) if losses else None,
-    }
-    path = os.path.join(out_dir, CHECKPOINT_NAME)
-    save_checkpoint(path, model, cfg, standardizer, step, extra=summary)
-    _write_json(os.path.join(out_dir, LOSS_NAME), {"loss": losses, **summary})
-    return path
+            progress(state.step, state.losses[-1])
+        if denoiser is not None and cfg.validate_every and state.step % cfg.validate_every == 0:
+            if run.validate(denoiser, items):
+                state.stopped = "early_stopping"
+                break
+        if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
+            state.elapsed_s = elapsed_before + time.monotonic() - session_start
+            run.save_last(summary())
+    state.elapsed_s = elapsed_before + time.monotonic() - session_start
+    if denoiser is not None and (not state.validations or state.validations[-1]["step"] != state.step):
+        run.validate(denoiser, items)
+    run.save_last(summary())
+    if items:
+        best = read_checkpoint(run.best)
+        model.load_state_dict(best["state_dict"])
+        save_checkpoint(result, model, cfg, best["steps"], {**summary(), **best["extra"]})
+    else:
+        save_checkpoint(result, model, cfg, state.step, summary())
+    write_curves(out_dir, state.losses, state.validations, summary())
+    return result

@@ -1,46 +1,93 @@
-"""Small kernel-predicting CNN (KPCN, Bako et al. 2017; residual blocks as in the seed §7).
+"""The configurable denoiser family: pre-processing, normalisation, body, reconstruction, scales.
 
-features (N, C_in, H, W) -> 3x3 conv + ReLU -> ``blocks`` x [x + conv(ReLU(conv(x))), ReLU]
--> 1x1 conv to k*k logits -> softmax -> per-pixel k x k kernels on the noisy linear colour.
-Every 3x3 conv pads by reflection, so the network runs on any H, W >= 2. The logits layer starts
-at zero: the untrained network is a k x k box filter.
+``DenoisingNet(cfg)`` maps sanitised raw buffers name -> (N, C, H, W) (``INPUT_BUFFERS``) to the
+denoised linear colour (N, 3, H, W). Per scale: features (``preprocess``) -> ``Normalizer``
+(buffers of the state dict, fitted before training) -> body (``BlockStack`` m x n network or
+``UNet``) -> ``Reconstruction`` (kernel or direct, optionally factorised). With ``scales`` > 1 the
+buffers form a Gaussian pyramid (variances through squared weights) and each scale has its own
+network; 'sequential' (seed eq. 5.2) denoises the coarsest scale first and adds each scale's
+up-sampled correction (output - input) to the next finer colour; 'parallel' (eq. 5.1) denoises
+every scale alone and replaces each output's low frequencies by the coarser reconstruction.
+Inputs are padded (replicate) to a multiple of ``alignment`` and the output cropped back.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import torch
+import torch.nn.functional as F
 from torch import nn
 
-from pipeline.train.kernels import apply_kernels, softmax_kernels
+from pipeline.train.blocks import BlockStack, UNet
+from pipeline.train.filters import DOWN_RADIUS, downsample, upsample
+from pipeline.train.normalize import Normalizer
+from pipeline.train.preprocess import DEPTH_RADIUS, INPUT_BUFFERS, feature_layout, features
+from pipeline.train.reconstruct import Reconstruction
+from schemas.run import TrainingConfig
+
+Buffers = Mapping[str, torch.Tensor]
 
 
-def _conv3(cin: int, cout: int) -> nn.Conv2d:
-    return nn.Conv2d(cin, cout, 3, padding=1, padding_mode="reflect")
+class ScaleNet(nn.Module):
+    """The network of one scale: buffers -> features -> normalised -> body -> reconstruction."""
 
-
-class ResidualBlock(nn.Module):
-    def __init__(self, channels: int):
+    def __init__(self, cfg: TrainingConfig):
         super().__init__()
-        self.conv1 = _conv3(channels, channels)
-        self.conv2 = _conv3(channels, channels)
+        self.color_features = cfg.color_features
+        cin = sum(feature_layout(cfg.color_features).values())
+        self.normalizer = Normalizer(cin)
+        if cfg.backbone == "unet":
+            self.body: BlockStack | UNet = UNet(cin, cfg.channels)
+        else:
+            self.body = BlockStack(cin, cfg.channels, cfg.blocks, cfg.repeats, cfg.block, cfg.residual)
+        self.reconstruction = Reconstruction(self.body.out_channels, cfg)
+        self.radius = DEPTH_RADIUS + self.body.radius + self.reconstruction.radius
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.relu(x + self.conv2(torch.relu(self.conv1(x))))
+    def features(self, b: Buffers) -> torch.Tensor:
+        return features(b, self.color_features)
+
+    def forward(self, b: Buffers) -> torch.Tensor:
+        return self.reconstruction(self.body(self.normalizer(self.features(b))), b["color"], b["albedo"])
 
 
-class KPCN(nn.Module):
-    def __init__(self, in_channels: int, kernel_size: int = 5, blocks: int = 2, channels: int = 32):
+class DenoisingNet(nn.Module):
+    def __init__(self, cfg: TrainingConfig):
         super().__init__()
-        self.kernel_size = kernel_size
-        self.head = _conv3(in_channels, channels)
-        self.body = nn.Sequential(*(ResidualBlock(channels) for _ in range(blocks)))
-        self.logits = nn.Conv2d(channels, kernel_size * kernel_size, 1)
-        nn.init.zeros_(self.logits.weight)
-        nn.init.zeros_(self.logits.bias)
+        self.nets = nn.ModuleList(ScaleNet(cfg) for _ in range(cfg.scales))
+        self.multiscale = cfg.multiscale
+        self.alignment = 2 ** (cfg.scales - 1) * self.nets[0].body.alignment
+        radius = self.nets[0].radius
+        for _ in range(cfg.scales - 1):  # a finer scale reads a coarser output through D and U
+            radius = self.nets[0].radius + 2 * (radius + 1) + DOWN_RADIUS
+        #: Upper bound on how far (pixels) an output pixel reads its inputs.
+        self.radius = radius
 
-    def kernels(self, features: torch.Tensor) -> torch.Tensor:
-        """(N, C_in, H, W) standardised features -> (N, k*k, H, W) softmax-normalised kernels."""
-        return softmax_kernels(self.logits(self.body(torch.relu(self.head(features)))))
+    def pyramid(self, buffers: Buffers) -> list[dict[str, torch.Tensor]]:
+        """Buffers at every scale, finest first."""
+        levels = [{k: buffers[k] for k in INPUT_BUFFERS}]
+        for _ in range(len(self.nets) - 1):
+            levels.append({k: downsample(v, variance=k.endswith("_var")) for k, v in levels[-1].items()})
+        return levels
 
-    def forward(self, features: torch.Tensor, color: torch.Tensor) -> torch.Tensor:
-        """Denoised linear colour (N, 3, H, W) from features and the noisy colour (N, 3, H, W)."""
-        return apply_kernels(color, self.kernels(features))
+    def scale_features(self, buffers: Buffers) -> list[torch.Tensor]:
+        """Unnormalised features of every scale (finest first), for fitting the normalisers."""
+        return [net.features(b) for net, b in zip(self.nets, self.pyramid(buffers))]
+
+    def forward(self, buffers: Buffers) -> torch.Tensor:
+        h, w = buffers["color"].shape[-2:]
+        a = self.alignment
+        pad = (0, -w % a, 0, -h % a)
+        levels = self.pyramid({k: F.pad(buffers[k], pad, mode="replicate") if any(pad) else buffers[k]
+                               for k in INPUT_BUFFERS})
+        if self.multiscale == "sequential":
+            out = self.nets[-1](levels[-1])
+            for net, fine, coarse in zip(self.nets[-2::-1], levels[-2::-1], levels[:0:-1]):
+                size = fine["color"].shape[-2:]
+                out = net({**fine, "color": fine["color"] + upsample(out - coarse["color"], size)})
+        else:
+            outs = [net(b) for net, b in zip(self.nets, levels)]
+            out = outs[-1]
+            for fine in outs[-2::-1]:
+                size = fine.shape[-2:]
+                out = fine - upsample(downsample(fine), size) + upsample(out, size)
+        return out[..., :h, :w]

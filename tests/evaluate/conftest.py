@@ -1,10 +1,16 @@
-"""Synthetic held-out items for evaluation tests."""
+"""Evaluation test data: synthetic held-out items, tiny trained checkpoints, and one report of the
+whole stage on the real rendered ``tiny_store``."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from pipeline.store.item import FEATURE_CHANNELS, Item
+from schemas.run import PatchConfig, TrainingConfig
+
+#: Tiny and fast: a few seconds of training on 2 CPU cores.
+TINY_TRAINING = TrainingConfig(kernel_size=3, blocks=1, channels=8, steps=20, batch_size=4, device="cpu", seed=0)
 
 
 def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, seed: int = 0) -> Item:
@@ -27,3 +33,52 @@ def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, se
 @pytest.fixture
 def items() -> list[Item]:
     return [synthetic_item(0, "box", [1, 2, 4]), synthetic_item(1, "box", [1, 2, 4]), synthetic_item(2, "spheres", [1, 2, 4])]
+
+
+@pytest.fixture(scope="package", autouse=True)
+def one_torch_thread():
+    """One torch thread: as fast for these tiny networks and immune to oversubscription of the 2
+    shared cores. Restored afterwards."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="package")
+def synthetic_patches(tmp_path_factory) -> str:
+    """Patch store from three synthetic 32 x 32 training items."""
+    from pipeline.patches.extract import extract_patches
+    from tests.synthetic import synthetic_item as scene_item
+
+    path = str(tmp_path_factory.mktemp("eval-patches") / "patches.zarr")
+    extract_patches([scene_item(i, ladder=[1, 2, 4]) for i in range(3)], PatchConfig(size=16, per_item=8), path)
+    return path
+
+
+@pytest.fixture(scope="package")
+def tiny_store_patches(tiny_store, tmp_path_factory) -> str:
+    """Patch store of the tiny rendered store's training items."""
+    from pipeline.patches.extract import extract_patches
+    from pipeline.store import DatasetStore
+
+    store = DatasetStore(tiny_store)
+    path = str(tmp_path_factory.mktemp("tiny-patches") / "patches.zarr")
+    extract_patches([store.read_item(i) for i in store.complete_items("train")], PatchConfig(size=16, per_item=4), path)
+    return path
+
+
+@pytest.fixture(scope="package")
+def store_report(tiny_store, tiny_store_patches, tmp_path_factory) -> tuple[str, str]:
+    """(html, json) of ``evaluate_store`` on the tiny store: the run's model, every method, the
+    stability suite and a two-model size sweep."""
+    from pipeline.evaluate.stage import evaluate_store
+    from pipeline.train.loop import train
+    from schemas.run import EvaluationConfig, ModelSweepConfig
+
+    out = tmp_path_factory.mktemp("store-report")
+    model = train(tiny_store_patches, TINY_TRAINING, str(out / "model"))
+    cfg = EvaluationConfig(timing_repeats=1, model_sweep=ModelSweepConfig(
+        enabled=True, blocks=[1], channels=[4, 8], kernel_sizes=[3], steps=10))
+    return evaluate_store(tiny_store, model, cfg, str(out / "report"), patch_store=tiny_store_patches,
+                          training=TINY_TRAINING)

@@ -20,7 +20,9 @@ def test_run_pipeline_end_to_end_through_prefect(prefect_harness, tmp_path):
     assert len(store.complete_items()) == 5
     report = EvaluationReport.model_validate(json.loads(open(out["report_json"]).read()))
     methods = {r.method for r in report.results}
-    assert methods == {"noisy", "kpcn"}
+    assert {"noisy", "gaussian", "nlmeans", "kpcn"} <= methods  # NFOR is opted into in the config
+    assert any(m.startswith("oidn-") for m in methods)
+    assert report.stability, "the stability suite runs by default"
     assert {r.spp for r in report.results} == {2, 4, 8, 16}
     assert all(np.isfinite(r.relmse) for r in report.results)
     html = open(out["report_html"]).read()

@@ -2,7 +2,9 @@ import itertools
 
 import numpy as np
 
-from pipeline.patches.augment import Augmentation, AugmentationStats, apply_augmentation, augment
+from pipeline.patches.augment import (
+    Augmentation, AugmentationStats, apply_augmentation, augment, sample_augmentation,
+)
 
 H, W = 4, 5
 
@@ -82,3 +84,35 @@ def test_augment_is_seeded_and_covers_all_draws():
     assert len(draws) == 72
     assert stats.count == 2000 and 900 < stats.mirrored < 1100
     assert 1500 < stats.rgb_permuted < 1833 and 1500 < stats.xyz_permuted < 1833
+
+
+def test_rotations_turn_every_buffer_alike_and_leave_normal_components():
+    rng = np.random.default_rng(0)
+    names = {"color": 3, "color_var": 3, "albedo": 3, "albedo_var": 3, "normal": 3, "normal_var": 3,
+             "depth": 1, "depth_var": 1, "visibility": 1, "visibility_var": 1, "reference": 3}
+    src = {n: rng.random((2, 6, 6, c), dtype=np.float32) for n, c in names.items()}
+    for turns in range(4):
+        for mirror in (False, True):
+            aug = Augmentation(rgb=(1, 2, 0), mirror=mirror, xyz=(2, 0, 1), quarter_turns=turns)
+            out = apply_augmentation(src, aug)
+            for name, arr in src.items():
+                perm = [1, 2, 0] if name in RGB else [2, 0, 1] if name in XYZ else [0]
+                spatial = arr[:, :, ::-1] if mirror else arr
+                assert np.array_equal(out[name], np.rot90(spatial, turns, axes=(1, 2))[..., perm]), (name, turns)
+    # pixel (y, x) channel c of every buffer reads 1000 y + 10 x + c: after any draw, every buffer's
+    # pixel comes from the same source pixel, and each channel group shares one permutation
+    y, x, c = np.meshgrid(np.arange(6), np.arange(6), np.arange(3), indexing="ij")
+    code = (1000 * y + 10 * x + c).astype(np.float32)
+    tagged = {n: code[..., :ch] for n, ch in names.items()}
+    for seed in range(30):
+        aug = sample_augmentation(np.random.default_rng(seed), rotate=True)
+        out = {n: v.astype(int) for n, v in apply_augmentation(tagged, aug).items()}
+        for name, arr in out.items():
+            assert np.array_equal(arr[..., 0] // 10, out["color"][..., 0] // 10), name
+        for group in (RGB, XYZ):
+            assert all(np.array_equal(out[n] % 10, out[group[0]] % 10) for n in group)
+    turned = [augment(src, np.random.default_rng(s), rotate=True)[1].quarter_turns for s in range(40)]
+    assert set(turned) == {0, 1, 2, 3}
+    stats = AugmentationStats()
+    stats.add(Augmentation(quarter_turns=3))
+    assert stats.rotated == 1

@@ -63,3 +63,24 @@ def test_batches_are_seeded_and_endless(store):
     first = [next(a) for _ in range(10)]
     assert all(np.array_equal(x["color"], next(b)["color"]) for x in first)
     assert not np.array_equal(first[0]["color"], next(c)["color"])
+
+
+class _CountingChunks(PatchChunks):
+    def __init__(self, path: str):
+        super().__init__(path)
+        self.reads: list[int] = []
+
+    def __getitem__(self, i: int) -> dict[str, np.ndarray]:
+        self.reads.append(i)
+        return super().__getitem__(i)
+
+
+def test_resuming_skips_batches_without_reading_them(store):
+    chunks = _CountingChunks(store)
+    full = iterate_batches(chunks, 4, seed=3, pool_chunks=1)
+    expected = [next(full) for _ in range(30)]
+    chunks.reads.clear()
+    resumed = iterate_batches(chunks, 4, seed=3, pool_chunks=1, start=22)
+    rest = [next(resumed) for _ in range(8)]
+    assert all(np.array_equal(a[k], b[k]) for a, b in zip(expected[22:], rest) for k in a)
+    assert len(chunks.reads) <= 8  # the pools of the last 8 batches, not the 22 skipped ones

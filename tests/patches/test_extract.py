@@ -5,6 +5,7 @@ import pytest
 import zarr
 
 from pipeline.patches.extract import extract_patches, image_channels
+from pipeline.patches.importance import importance_map, window_means
 from schemas.run import PatchConfig
 
 CFG = PatchConfig(size=16, per_item=5, seed=3)
@@ -34,6 +35,30 @@ def test_layout_and_attrs(patch_items, tmp_path):
     assert group["spp"].dtype == np.int32 and group["item"].dtype == np.int32
     assert sorted(np.unique(group["spp"][:])) == [2, 4, 8]
     assert not [p for p in os.listdir(tmp_path) if p != "patches.zarr"]
+    uniform = int(CFG.uniform_fraction * CFG.per_item + 0.5) * 9
+    sampling = stats["sampling"]
+    assert sampling["uniform"]["count"] == uniform and sampling["importance"]["count"] == n - uniform
+    assert sampling["darts"]["accepted"] == n - uniform and group.attrs["sampling"] == sampling
+    by_importance, importance = group["by_importance"][:], group["importance"][:]
+    assert by_importance.dtype == bool and by_importance.sum() == n - uniform
+    assert np.mean(importance[by_importance]) == pytest.approx(sampling["importance"]["mean_importance"], rel=1e-5)
+
+
+def test_importance_sampling_keeps_more_important_patches(patch_items, tmp_path):
+    cfg = PatchConfig(size=8, per_item=40, seed=0, uniform_fraction=0.25, spacing=0.0)
+    stats = extract_patches(patch_items, cfg, str(tmp_path / "p.zarr"))["sampling"]
+    # without a distance limit, origins are drawn in proportion to r = score / mean score, so their
+    # mean r is E[r^2] over each image's positions; uniform origins average E[r] = 1
+    maps = [window_means(importance_map(it.buffers(spp)), 8) for it in patch_items[:3] for spp in it.total_spps]
+    expected = np.mean([np.mean((m / m.mean()) ** 2) for m in maps])
+    assert expected > 1.02
+    assert stats["importance"]["mean_importance"] == pytest.approx(expected, abs=0.05)
+    assert stats["uniform"]["mean_importance"] == pytest.approx(1.0, abs=0.15)
+    few = cfg.model_copy(update={"per_item": 4, "uniform_fraction": 1.0})
+    only_uniform = extract_patches(patch_items, few, str(tmp_path / "u.zarr"))["sampling"]
+    assert only_uniform["importance"]["count"] == 0 and only_uniform["darts"]["darts"] == 0
+    rotated = extract_patches(patch_items, few.model_copy(update={"rotate": True}), str(tmp_path / "r.zarr"))
+    assert rotated["augment"]["rotated"] > 0
 
 
 def test_patches_are_augmented_crops_of_their_item(patch_items, tmp_path):

@@ -54,3 +54,32 @@ def look_at_camera(stage: Usd.Stage, path: str, eye, target, focal=35.0, h_apert
 def unit_quad(stage: Usd.Stage, path: str, z: float = 0.0) -> UsdGeom.Mesh:
     """Quad in the local XY plane at height ``z``, counter-clockwise about +Z."""
     return add_mesh(stage, path, [(-1, -1, z), (1, -1, z), (1, 1, z), (-1, 1, z)], [4], [0, 1, 2, 3])
+
+
+def textured_material(stage: Usd.Stage, name: str, file: str, color_space: str = "sRGB",
+                      input_name: str = "diffuseColor", output: str = "rgb") -> UsdShade.Material:
+    """A UsdPreviewSurface whose ``input_name`` reads ``file`` through UsdUVTexture (st)."""
+    material = add_material(stage, name)
+    surface = UsdShade.Shader(stage.GetPrimAtPath(f"/World/Looks/{name}/Surface"))
+    reader = UsdShade.Shader.Define(stage, f"/World/Looks/{name}/St")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+    tex = UsdShade.Shader.Define(stage, f"/World/Looks/{name}/Tex")
+    tex.CreateIdAttr("UsdUVTexture")
+    tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file)
+    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(color_space)
+    tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(
+        reader.CreateOutput("result", Sdf.ValueTypeNames.Float2))
+    kind = Sdf.ValueTypeNames.Float3 if output == "rgb" else Sdf.ValueTypeNames.Float
+    surface.CreateInput(input_name, kind).ConnectToSource(tex.CreateOutput(output, kind))
+    return material
+
+
+def st_quad(stage: Usd.Stage, path: str, half: float = 1.0, z: float = 0.0) -> UsdGeom.Mesh:
+    """Quad in the XY plane facing +Z with st (0, 0) at (-half, -half) and (1, 1) at (half, half)."""
+    quad = add_mesh(stage, path, [(-half, -half, z), (half, -half, z), (half, half, z), (-half, half, z)],
+                    [4], [0, 1, 2, 3])
+    st = UsdGeom.PrimvarsAPI(quad).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                 UsdGeom.Tokens.vertex)
+    st.Set([Gf.Vec2f(0, 0), Gf.Vec2f(1, 0), Gf.Vec2f(1, 1), Gf.Vec2f(0, 1)])
+    return quad

@@ -62,3 +62,9 @@ def test_asset_outside_root_is_refused(tree, kind):
     write_quad_stage(tree / "scene.usda", **{kind: target})
     with pytest.raises(SceneError, match=rf"{target.replace('.', '[.]')}.*outside the scene root"):
         load_scene("scene.usda", root=tree)
+
+
+def test_scene_directory_is_the_default_root(tree):
+    write_quad_stage(tree / "scene.usda", texture="../secret.png")
+    with pytest.raises(SceneError, match=r"secret\.png.*outside the scene root"):
+        load_scene(str(tree / "scene.usda"))

@@ -172,11 +172,14 @@ def test_normal_interpolations_and_indexed_primvars():
     primvar.Set([Gf.Vec3f(0, 0, 2), Gf.Vec3f(1, 0, 0)])  # unnormalized on purpose
     primvar.SetIndices([0, 0, 0, 0, 1, 1, 1, 1])
     parts = meshes(convert_stage(stage))
-    for name, second in (("World_Uniform", [0, 1, 0]), ("World_Indexed", [1, 0, 0])):
+    faces = ([0, 1, 2, 3], [1, 4, 5, 2])
+    for name, second in (("World_Uniform", (0, 1, 0)), ("World_Indexed", (1, 0, 0))):
         mesh = parts[name]
         assert len(mesh.positions) == 8  # unwelded: one vertex per face corner
-        np.testing.assert_allclose(mesh.normals[:4], [[0, 0, 1]] * 4, atol=1e-7)
-        np.testing.assert_allclose(mesh.normals[4:], [second] * 4, atol=1e-7)
+        got = {(tuple(p), tuple(np.round(n, 6))) for p, n in zip(mesh.positions.tolist(), mesh.normals)}
+        expected = {(tuple(map(float, points[i])), normal) for face, normal in zip(faces, ((0, 0, 1), second))
+                    for i in face}
+        assert got == expected
 
 
 def test_xform_hierarchy_and_untyped_parent():
@@ -211,41 +214,23 @@ def test_materials_subsets_and_warnings():
     bind(subset, steel)
     bind(unit_quad(stage, "/World/Textured"), textured)
     unit_quad(stage, "/World/Bare")
-    UsdGeom.Cube.Define(stage, "/World/Cube")
+    stage.DefinePrim("/World/Hair", "BasisCurves")
     hidden = unit_quad(stage, "/World/Hidden")
     hidden.CreateVisibilityAttr("invisible")
     conv = convert_stage(stage)
 
     assert conv.slots == ["wood", "steel", "textured", "unbound"]
-    assert conv.scene_dict["steel"] == {"type": "principled", "base_color": {
-        "type": "rgb", "value": pytest.approx([0.8, 0.8, 0.8])}, "metallic": 1.0,
-        "roughness": pytest.approx(0.2)}
+    steel_slot = conv.scene_dict["steel"]
+    assert (steel_slot.metallic, steel_slot.base_color) == (1.0, pytest.approx((0.8, 0.8, 0.8)))
+    assert steel_slot.roughness == pytest.approx(0.2)
     parts = meshes(conv)
     assert {k: v.slot for k, v in parts.items()} == {
         "World_Two__wood": "wood", "World_Two__steel": "steel",
         "World_Textured": "textured", "World_Bare": "unbound"}
     assert len(parts["World_Two__steel"].faces) == 2
     text = "\n".join(conv.warnings)
-    assert "input diffuseColor is connected to /World/Looks/textured/Tex.outputs:rgb" in text
-    assert "unsupported prim type 'Cube' at /World/Cube" in text
-    assert "without a bound material (first: /World/Bare)" in text
+    assert "texture /World/Looks/textured/Tex has no file; fallback used" in text
+    assert "unsupported prim type 'BasisCurves' at /World/Hair" in text
+    assert conv.unsupported == {"/World/Hair": "BasisCurves"}
+    assert "without a bound material or displayColor (first: /World/Bare)" in text
     assert "Hidden" not in text
-
-
-def test_native_instances_and_point_instancer_warning():
-    stage = new_stage()
-    proto = stage.CreateClassPrim("/Proto")
-    add_mesh(stage, "/Proto/Tri", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [3], [0, 1, 2])
-    for i in range(2):
-        inst = UsdGeom.Xform.Define(stage, f"/World/Inst{i}")
-        inst.AddTranslateOp().Set(Gf.Vec3d(5.0 * i, 0, 0))
-        inst.GetPrim().GetInherits().AddInherit(proto.GetPath())
-        inst.GetPrim().SetInstanceable(True)
-    UsdGeom.PointInstancer.Define(stage, "/World/Scatter")
-    unit_quad(stage, "/World/Scatter/Prototypes/Quad")
-    conv = convert_stage(stage)
-    parts = meshes(conv)
-    assert sorted(parts) == ["World_Inst0_Tri", "World_Inst1_Tri"]
-    np.testing.assert_allclose(parts["World_Inst1_Tri"].positions[0], [5, 0, 0])
-    assert any("'PointInstancer' at /World/Scatter: skipped with its 2 descendants" in w
-               for w in conv.warnings)

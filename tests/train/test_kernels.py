@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.train.kernels import apply_kernels, softmax_kernels
+from pipeline.train.kernels import apply_kernels, normalize_kernels
 
 
 def _direct(color: np.ndarray, kernels: np.ndarray, mode: str) -> np.ndarray:
@@ -32,7 +32,7 @@ def test_equals_direct_weighted_sum(k, mode):
 def test_softmax_kernels_preserve_a_constant_image():
     g = torch.Generator().manual_seed(0)
     logits = torch.randn(3, 49, 12, 10, generator=g) * 10
-    kernels = softmax_kernels(logits)
+    kernels = normalize_kernels(logits, "softmax")
     assert torch.all(kernels >= 0)
     torch.testing.assert_close(kernels.sum(dim=1), torch.ones(3, 12, 10))
     color = torch.tensor([0.25, 3.0, 1200.0]).view(1, 3, 1, 1).expand(3, 3, 12, 10)
@@ -47,3 +47,18 @@ def test_centre_one_hot_is_identity_and_tiny_images_work():
     assert torch.equal(apply_kernels(color, kernels), color)  # 2 px < radius 2: falls back to replicate
     with pytest.raises(ValueError, match="k\\*k"):
         apply_kernels(color, torch.zeros(1, 24, 2, 3))
+
+
+def test_l2_and_sum_normalisations():
+    g = torch.Generator().manual_seed(1)
+    w = torch.randn(2, 25, 6, 7, generator=g)
+    l2 = normalize_kernels(w, "l2")
+    torch.testing.assert_close(l2.norm(dim=1), torch.ones(2, 6, 7))
+    torch.testing.assert_close(l2 / l2[:, :1], w / w[:, :1])  # a rescaling per pixel
+    summed = normalize_kernels(w, "sum")
+    torch.testing.assert_close(summed.sum(dim=1), torch.ones(2, 6, 7), rtol=1e-4, atol=1e-4)
+    assert (summed < 0).any()  # signed weights survive: not limited to positive kernels
+    assert torch.isfinite(normalize_kernels(torch.zeros(1, 9, 2, 2), "sum")).all()
+    assert torch.isfinite(normalize_kernels(torch.zeros(1, 9, 2, 2), "l2")).all()
+    with pytest.raises(ValueError, match="normalisation"):
+        normalize_kernels(w, "max")

@@ -5,10 +5,12 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.patches.dataset import PatchChunks
-from pipeline.train.checkpoint import Denoiser, build_model, load_denoiser, save_checkpoint
-from pipeline.train.loop import fit_patch_standardizer, train
+from pipeline.train.checkpoint import Denoiser, load_denoiser, save_checkpoint
+from pipeline.train.loop import fit_normalizers, train
 from pipeline.train.loss import mape, relmse
+from pipeline.train.model import DenoisingNet
+from pipeline.patches.dataset import PatchChunks
+from tests.train.helpers import randomize
 
 
 def _score(metric, denoiser: Denoiser, items, spp: int) -> tuple[float, float]:
@@ -31,13 +33,18 @@ def test_short_run_beats_the_noisy_input_on_held_out_items(trained, held_out):
         assert denoised < noisy, (spp, noisy, denoised)
 
 
-def test_run_writes_loss_curve_and_no_temporaries(trained):
+def test_run_writes_checkpoint_and_curves_and_no_temporaries(trained):
     out_dir = os.path.dirname(trained)
-    assert sorted(os.listdir(out_dir)) == ["loss.json", "model.pt"]
+    assert os.path.basename(trained) == "model.pt"
+    assert sorted(os.listdir(out_dir)) == ["last.pt", "loss.json", "loss.png", "model.pt"]
+    assert "training" in torch.load(os.path.join(out_dir, "last.pt"), weights_only=True)
+    assert "training" not in torch.load(trained, weights_only=True)
     log = json.load(open(os.path.join(out_dir, "loss.json")))
     assert log["steps"] == 100 and len(log["loss"]) == 100 and log["device"] == "cpu"
     assert np.mean(log["loss"][-20:]) < np.mean(log["loss"][:20])
-    assert log["nonfinite_replaced"] == 0 and log["steps_per_s"] > 0
+    assert log["nonfinite_replaced"] == 0 and log["steps_per_s"] > 0 and log["stopped"] == "complete"
+    assert log["phases"] == [["pretrain", 0]] and log["validations"] == []
+    assert open(os.path.join(out_dir, "loss.png"), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
 
 def test_training_is_seeded(synthetic_store, tiny_cfg, tmp_path):
@@ -60,17 +67,15 @@ def test_time_budget_stops_the_run(synthetic_store, tiny_cfg, tmp_path):
 
 
 def test_checkpoint_round_trip_is_exact(synthetic_store, tiny_cfg, held_out, tmp_path):
-    torch.manual_seed(3)
-    model = build_model(tiny_cfg)
-    for p in model.parameters():
-        torch.nn.init.normal_(p, std=0.1)  # non-trivial kernels, unlike the zero-initialised logits
-    std = fit_patch_standardizer(PatchChunks(synthetic_store), torch.device("cpu"))
-    original = Denoiser(model, std, tiny_cfg, steps=0, device=torch.device("cpu"))
+    model = randomize(DenoisingNet(tiny_cfg), std=0.1)
+    fit_normalizers(model, PatchChunks(synthetic_store), "zca", torch.device("cpu"))
+    original = Denoiser(model, tiny_cfg, steps=0, device=torch.device("cpu"))
     path = str(tmp_path / "model.pt")
-    save_checkpoint(path, model, tiny_cfg, std, steps=0, extra={"note": "test"})
+    save_checkpoint(path, model, tiny_cfg, steps=0, extra={"note": "test"})
     assert os.listdir(tmp_path) == ["model.pt"]
     loaded = load_denoiser(path)
-    assert loaded.cfg == tiny_cfg and torch.equal(loaded.standardizer.mean, std.mean)
+    assert loaded.cfg == tiny_cfg
+    assert torch.equal(loaded.model.nets[0].normalizer.matrix, model.nets[0].normalizer.matrix)
     for item in held_out[:2]:
         buffers = item.buffers(4)
         out = loaded.denoise(buffers)
@@ -81,15 +86,54 @@ def test_checkpoint_round_trip_is_exact(synthetic_store, tiny_cfg, held_out, tmp
 
 def test_load_rejects_foreign_checkpoints(trained, tmp_path):
     ckpt = torch.load(trained, weights_only=True)
-    for change, match in [({"version": 99}, "version"), ({"features": {"log_color": 3}}, "features")]:
+    for change, match in [({"version": 1}, "version"), ({"features": {"log_color": 3}}, "features")]:
         path = str(tmp_path / "bad.pt")
         torch.save({**ckpt, **change}, path)
         with pytest.raises(ValueError, match=match):
             load_denoiser(path)
 
 
-def test_denoise_sanitises_non_finite_input(trained, held_out):
+def test_denoise_sanitises_non_finite_input_and_names_bad_buffers(trained, held_out):
     buffers = held_out[0].buffers(2)
     buffers["color"][3, 4] = [np.nan, np.inf, 1.0]
-    out = load_denoiser(trained).denoise(buffers)
-    assert np.isfinite(out).all()
+    denoiser = load_denoiser(trained)
+    assert np.isfinite(denoiser.denoise(buffers)).all()
+    with pytest.raises(ValueError, match="missing input buffers: normal_var, visibility"):
+        denoiser.denoise({k: v for k, v in buffers.items() if k not in ("normal_var", "visibility")})
+    with pytest.raises(ValueError, match="albedo"):
+        denoiser.denoise({**buffers, "albedo": buffers["albedo"][:-1]})
+
+
+def test_finetuning_phase_and_validation_with_early_stopping(synthetic_store, tiny_cfg, held_out, tmp_path):
+    cfg = tiny_cfg.model_copy(update={"steps": 6, "finetune_steps": 4, "finetune_loss": "msssim",
+                                      "validate_every": 2})
+    result = train(synthetic_store, cfg, str(tmp_path / "ft"), validation=held_out[:1])
+    log = json.load(open(tmp_path / "ft" / "loss.json"))
+    assert log["phases"] == [["pretrain", 0], ["finetune", 6]] and len(log["loss"]) == 10
+    assert [v["step"] for v in log["validations"]] == [2, 4, 6, 8, 10]
+    best = torch.load(tmp_path / "ft" / "best.pt", weights_only=True)
+    assert load_denoiser(result).steps == best["steps"] == log["best"]["step"]
+    model = torch.load(result, weights_only=True)["state_dict"]
+    assert all(torch.equal(model[k], best["state_dict"][k]) for k in model)
+    assert log["best"]["relmse"] == min(v["relmse"] for v in log["validations"])
+    wild = tiny_cfg.model_copy(update={"steps": 40, "learning_rate": 3.0, "loss": "mse", "validate_every": 1,
+                                       "early_stopping_patience": 2})
+    train(synthetic_store, wild, str(tmp_path / "es"), validation=held_out[:1])
+    log = json.load(open(tmp_path / "es" / "loss.json"))
+    assert log["stopped"] == "early_stopping" and log["steps"] < 40
+    assert log["steps"] - log["best"]["step"] == 2
+
+
+def test_validation_items_come_from_a_dataset_store(tmp_path):
+    from pipeline.store import DatasetStore
+    from pipeline.train.validate import validation_items
+    from tests.synthetic import synthetic_item
+
+    store = DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "test"})
+    for index, split in enumerate(["train", "validation", "validation"]):
+        item = synthetic_item(index, height=16, width=16, ladder=[1], split=split)
+        store.write_item(index, item.halves, item.reference, {"split": split, "ladder": item.ladder})
+    assert [it.index for it in validation_items(str(tmp_path / "d.zarr"))] == [1, 2]
+    DatasetStore.create(str(tmp_path / "e.zarr"), {"fingerprint": "test"})
+    with pytest.raises(ValueError, match="no complete validation items"):
+        validation_items(tmp_path / "e.zarr")

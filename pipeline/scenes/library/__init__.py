@@ -1,36 +1,27 @@
-"""Built-in USD scenes, authored on first use into a cache directory, and their default
-perturbation spaces (Mitsuba world coordinates: metres, Y up)."""
+"""Built-in USD scenes, authored by code on first use into a cache directory (scene.usda plus
+procedural textures, in a folder named by the content hash). Their perturbation spaces ship as
+``configs/perturbations/<name>.yaml``."""
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 from pipeline.scenes.errors import SceneError
+from pipeline.scenes.library.bathroom import author_bathroom
+from pipeline.scenes.library.courtyard import author_courtyard
+from pipeline.scenes.library.glass_still_life import author_glass_still_life
+from pipeline.scenes.library.kitchen import author_kitchen
 from pipeline.scenes.library.living_room import author_living_room
 
-#: name -> function writing the scene as a .usda file at the given path.
-BUILTIN_SCENES: dict[str, Callable[[str | Path], Path]] = {"living_room": author_living_room}
-
-LIVING_ROOM_HOTSPOTS: list[list[float]] = [
-    [0.0, 0.6, -2.0],   # sofa
-    [0.0, 0.45, -0.8],  # coffee table
-    [0.25, 0.6, -0.8],  # metal sphere on the table
-    [1.6, 0.2, -0.6],   # pouf
-    [-1.8, 1.2, -2.2],  # back-left corner
-]
-
-#: name -> default perturbation-space fields (see schemas.spec.PerturbationSpace).
-DEFAULT_SPACES: dict[str, dict] = {
-    "living_room": {
-        "hotspots": LIVING_ROOM_HOTSPOTS,
-        "camera_boxes": [{"min": [-1.8, 1.0, 0.4], "max": [1.8, 2.0, 2.2]}],
-        "fov_deg": {"min": 45.0, "max": 70.0},
-    },
-}
-
+#: name -> function writing the scene into a directory and returning its .usda path.
+BUILTIN_SCENES: dict[str, Callable[[str | Path], Path]] = {
+    "living_room": author_living_room, "bathroom": author_bathroom, "kitchen": author_kitchen,
+    "courtyard": author_courtyard, "glass_still_life": author_glass_still_life}
+SCENE_FILE = "scene.usda"
 
 _AUTHORED: dict[tuple[str, Path], Path] = {}
 
@@ -42,10 +33,17 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mcdp" / "scenes"
 
 
+def _digest(directory: Path) -> str:
+    h = hashlib.sha256()
+    for path in sorted(p for p in directory.rglob("*") if p.is_file()):
+        h.update(path.relative_to(directory).as_posix().encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def builtin_scene_path(name: str) -> Path:
-    """Path of the built-in scene ``name`` as a .usda file named by its content hash, so a
-    changed author function never reuses a stale file. Authored through a temporary file and
-    ``os.replace``, so concurrent processes are safe; authored once per process and directory."""
+    """Path of the built-in scene ``name``: ``<cache>/<name>-<content hash>/scene.usda``, so a
+    changed author function never reuses stale files. Authored into a temporary folder that is
+    renamed into place, so concurrent processes are safe; authored once per process and cache."""
     if name not in BUILTIN_SCENES:
         raise SceneError(f"unknown built-in scene {name!r}; built-in scenes: "
                          f"{', '.join(sorted(BUILTIN_SCENES))}")
@@ -54,16 +52,16 @@ def builtin_scene_path(name: str) -> Path:
     if known is not None and known.exists():
         return known
     directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".usda", dir=directory)
-    os.close(fd)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=directory))
     try:
         BUILTIN_SCENES[name](tmp)
-        digest = hashlib.sha256(Path(tmp).read_bytes()).hexdigest()[:16]
-        path = directory / f"{name}-{digest}.usda"
-        if not path.exists():
-            os.replace(tmp, path)
+        final = directory / f"{name}-{_digest(tmp)}"
+        if not final.exists():
+            try:
+                os.replace(tmp, final)
+            except OSError:  # another process renamed the same content first
+                pass
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    _AUTHORED[(name, directory)] = path
-    return path
+        shutil.rmtree(tmp, ignore_errors=True)
+    _AUTHORED[(name, directory)] = final / SCENE_FILE
+    return final / SCENE_FILE

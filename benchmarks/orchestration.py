@@ -1,0 +1,128 @@
+"""Orchestration overhead of generate-dataset: Prefect, and Prefect + Dask, against rendering
+the same items directly.
+
+Each round renders N fresh items into a new store three ways:
+  direct   `render_item` in a loop, as `python -m pipeline.dataset` does;
+  prefect  the `generate-dataset` flow with its default task runner (thread pool) on an
+           ephemeral Prefect server;
+  dask     the same flow with prefect-dask's DaskTaskRunner on a distributed.LocalCluster of
+           2 worker processes with one thread each.
+One warm-up run of each comes first (scene loading and kernel compilation are excluded);
+rounds alternate the modes and each mode's median wall time is kept. Wall times include the
+flow run's creation and its final state.
+
+Overhead per item, in percent of the direct time per item:
+    ((wall_mode - wall_direct) / N) / (wall_direct / N) * 100
+The Dask workers share the machine's cores (and the LLVM backend's threads), so their figure
+includes the gain or loss of rendering two items at once; negative means faster than direct.
+
+    .venv/bin/python benchmarks/orchestration.py [--quick]
+Last stdout line: {"prefect_overhead_pct", "dask_overhead_pct", "direct_s_per_item",
+"prefect_s_per_item", "dask_s_per_item", "items", ...}
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+#: items per run, image side, spp ladder, reference spp, timed rounds
+FULL = {"items": 8, "size": 64, "ladder": [1, 2, 4, 8, 16], "ref_spp": 256, "rounds": 3}
+QUICK = {"items": 4, "size": 32, "ladder": [1, 2, 4, 8], "ref_spp": 64, "rounds": 2}
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
+            rounds: int) -> tuple[dict[str, list[float]], str]:
+    """Wall times of each round by mode, and the Mitsuba variant; scratch files under ``tmp``."""
+    from services.env import configure_prefect
+
+    configure_prefect(tmp / "prefect")  # before prefect is imported
+    from distributed import LocalCluster
+    from prefect.server.api.server import SubprocessASGIServer
+    from prefect.task_runners import ThreadPoolTaskRunner
+    from prefect_dask import DaskTaskRunner
+
+    from pipeline.dataset import open_store, plan_items, render_item
+    from pipeline.flows.dataset import generate_dataset
+    from pipeline.render.variant import select_variant
+    from schemas.io import load
+
+    cfg = load(REPO / "configs" / "quickstart.yaml")
+    cfg.work_dir = str(tmp)
+    cfg.dataset.render.width = cfg.dataset.render.height = size
+    cfg.dataset.render.spp_ladder = ladder
+    cfg.dataset.render.reference_spp = ref_spp
+    cfg.dataset.train_count, cfg.dataset.validation_count = items - 1, 1
+    variant = select_variant()
+
+    def direct(path: str) -> None:
+        open_store(path, cfg.dataset)
+        for index, split in plan_items(cfg.dataset):
+            render_item(path, cfg.dataset, index, split)
+
+    server = SubprocessASGIServer()  # the ephemeral server get_client() would start; shared with Dask
+    server.start()
+    env = {"PREFECT_API_URL": server.api_url, "PREFECT_LOGGING_LEVEL": "WARNING",
+           "PREFECT_SERVER_ANALYTICS_ENABLED": "false"}
+    threads = generate_dataset.with_options(task_runner=ThreadPoolTaskRunner())
+    with LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=":0",
+                      env=env) as cluster:
+        on_dask = generate_dataset.with_options(task_runner=DaskTaskRunner(address=cluster.scheduler_address))
+        modes: dict[str, Callable[[str], object]] = {
+            "direct": direct,
+            "prefect": lambda path: threads(cfg, store_path=path),
+            "dask": lambda path: on_dask(cfg, store_path=path),
+        }
+        walls: dict[str, list[float]] = {m: [] for m in modes}
+        for r in range(-1, rounds):  # round -1: warm-up
+            for mode, run in modes.items():
+                wall = _timed(lambda: run(str(tmp / f"{mode}{r}.zarr")))
+                if r >= 0:
+                    walls[mode].append(wall)
+    server.stop()
+    return walls, variant
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer, smaller items and rounds")
+    args = ap.parse_args()
+    preset = QUICK if args.quick else FULL
+    items, rounds = preset["items"], preset["rounds"]
+    tmp = Path(tempfile.mkdtemp(prefix="mcdp-orchestration-"))
+    try:
+        walls, variant = measure(tmp, **preset)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    per_item = {m: statistics.median(w) / items for m, w in walls.items()}
+    overhead = {m: (per_item[m] - per_item["direct"]) / per_item["direct"] * 100 for m in walls}
+    print(f"variant {variant}, {items} items of {preset['size']}x{preset['size']}, ladder {preset['ladder']}, "
+          f"reference {preset['ref_spp']} spp, median of {rounds} rounds", file=sys.stderr)
+    print(f"{'mode':8s} {'s/item':>8s} {'overhead/item':>14s} {'overhead %':>11s}", file=sys.stderr)
+    for m in walls:
+        print(f"{m:8s} {per_item[m]:8.3f} {per_item[m] - per_item['direct']:13.3f}s {overhead[m]:10.1f}%",
+              file=sys.stderr)
+    print(json.dumps({
+        "prefect_overhead_pct": round(overhead["prefect"], 1), "dask_overhead_pct": round(overhead["dask"], 1),
+        "direct_s_per_item": round(per_item["direct"], 4), "prefect_s_per_item": round(per_item["prefect"], 4),
+        "dask_s_per_item": round(per_item["dask"], 4), "items": items, "rounds": rounds,
+        "resolution": preset["size"], "variant": variant}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""Checks of a perturbation space against the scene it perturbs (what the schema alone cannot
+know): material slots, prims, lights and the environment must exist."""
+from __future__ import annotations
+
+from pipeline.scenes import ConvertedScene, SceneError
+from schemas.spec import PerturbationSpace
+
+
+def check_space(space: PerturbationSpace, conv: ConvertedScene) -> None:
+    """SceneError naming the field (``materials.<slot>``, ``transforms.<prim>``,
+    ``lights.<prim>``, ``environment``) and what the scene offers."""
+    for slot in sorted(space.materials):
+        if slot not in conv.slots:
+            raise SceneError(f"materials.{slot}: unknown material slot; {space.scene} has "
+                             f"{sorted(conv.slots)}")
+    for prim in sorted(space.transforms):
+        if not conv.movable(prim):
+            movable = sorted(set(conv.sources.values()))
+            raise SceneError(f"transforms.{prim}: unknown prim (or one without geometry or lights "
+                             f"outside instances); e.g. {movable[:8]}")
+    lights = sorted(conv.light_keys())
+    for prim in sorted(space.lights):
+        if prim not in lights:
+            raise SceneError(f"lights.{prim}: not a light of {space.scene}; lights: {lights}")
+    if space.environment is not None and conv.environment_key() is None:
+        raise SceneError(f"environment: {space.scene} has no DomeLight to perturb")

@@ -1,0 +1,33 @@
+"""The reference of one dataset item, as ``RenderSettings.reference`` asks for it."""
+from __future__ import annotations
+
+from pipeline.references.nfor_style import nfor_reference
+from pipeline.references.probe import probe_item
+from pipeline.references.result import ItemReference
+from pipeline.render.ladder import render_reference
+from schemas.render import RenderSettings
+from schemas.spec import PerturbationSpace
+
+
+def render_item_reference(scene, space: PerturbationSpace, render: RenderSettings, index: int, split: str,
+                          seed: int) -> ItemReference:
+    """Item ``index``'s reference. ``scene``: its full-resolution scene, perturbation applied;
+    ``seed``: the item's reference seed. Call with ``pipeline.dataset.build.RENDER_LOCK`` held.
+
+    Training items with ``render.reference.kind == 'nfor'``: ``nfor_reference`` at the top rung.
+    Otherwise path traced at ``render.reference_spp``, or, with ``rel_mse_threshold`` set, at the
+    spp that low-resolution probes find for it (``probe_item``)."""
+    settings = render.reference
+    if split == "train" and settings.kind == "nfor":
+        return nfor_reference(scene, render.spp_ladder[-1], seed)
+    attrs: dict = {"kind": "path_traced", "spp": render.reference_spp}
+    probe_s = 0.0
+    if settings.rel_mse_threshold is not None:
+        plan = probe_item(space, render, index, split, settings.rel_mse_threshold, settings.max_spp,
+                          settings.probe_resolution)
+        attrs = {"kind": "path_traced", "spp": plan.spp, "rel_mse_estimate": round(plan.rel_mse, 6),
+                 "converged": plan.converged, "threshold": settings.rel_mse_threshold,
+                 "probe_resolution": settings.probe_resolution}
+        probe_s = plan.probe_seconds
+    image, nonfinite, seconds = render_reference(scene, attrs["spp"], seed)
+    return ItemReference(image, attrs, nonfinite, seconds + probe_s)

@@ -1,0 +1,124 @@
+"""Reference planning from low-resolution probes: per item, the spp an adaptive reference needs,
+its estimated relMSE and its estimated cost, before anything is rendered at full size.
+
+Probes render the item's perturbed scene at ``probe_resolution`` pixels wide (same aspect, same
+max depth); per-pixel relMSE at a given spp is taken to carry over to the full resolution.
+Costs are camera samples at full resolution, and seconds at the probes' own throughput (small
+launches carry a fixed overhead, so this errs high)."""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from pipeline.nfor import nfor
+from pipeline.perturb import render_seeds, sample_perturbation
+from pipeline.references.adaptive import adaptive_spp, estimate_rel_mse
+from pipeline.render.ladder import render_ladder
+from schemas.render import RenderSettings
+from schemas.spec import PerturbationSpace
+
+PROBE_STREAM = 2  # render_seeds index of the probes: 0 and 1 are the item's ladder and reference
+
+
+@dataclass
+class ReferencePlan:
+    """One item's reference plan. ``kind``: 'path_traced' or 'nfor'; ``spp``: total spp;
+    ``rel_mse``: estimated relMSE of the path-traced estimate at ``spp`` (for 'nfor', of NFOR's
+    input: the output's is lower); ``converged``: below the threshold (always True for 'nfor');
+    ``samples``: camera samples at full resolution; ``seconds``: estimated render (+ NFOR) time
+    at full resolution; ``probe_seconds``: what planning it took."""
+
+    item: int
+    split: str
+    kind: str
+    spp: int
+    rel_mse: float
+    converged: bool
+    samples: int
+    seconds: float
+    probe_seconds: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def probe_settings(render: RenderSettings, probe_resolution: int) -> RenderSettings:
+    """``render`` at ``probe_resolution`` pixels wide, the aspect kept (height >= 8)."""
+    height = max(8, round(probe_resolution * render.height / render.width))
+    return render.model_copy(update={"width": probe_resolution, "height": height})
+
+
+def _probe_scene(space: PerturbationSpace, render: RenderSettings, index: int, probe_resolution: int):
+    from pipeline.dataset.build import _scene_for  # build imports this module: import when used
+    from pipeline.scenes import apply_perturbation
+    from schemas.run import DatasetConfig
+
+    scene, _ = _scene_for(space, DatasetConfig(space=space, render=probe_settings(render, probe_resolution)))
+    apply_perturbation(scene, sample_perturbation(space, index))
+    return scene
+
+
+class _Probe:
+    """Renders of one item's probe scene with fresh seeds, counting samples and seconds."""
+
+    def __init__(self, scene, base_seed: int):
+        self.scene, self.base_seed = scene, base_seed
+        self.calls, self.samples, self.seconds = 0, 0, 0.0
+
+    def halves(self, half_spp: int) -> tuple[dict, dict]:
+        """Both halves (name -> (h, w, C)) of ``half_spp`` samples each, from a new seed."""
+        seed = int(np.random.SeedSequence([self.base_seed, self.calls]).generate_state(1)[0] >> 1)
+        self.calls += 1
+        result = render_ladder(self.scene, [half_spp], seed)
+        a, b = ({k: v[0] for k, v in result.halves[h].items()} for h in ("A", "B"))
+        self.samples += 2 * half_spp * a["color"].shape[0] * a["color"].shape[1]
+        self.seconds += result.seconds
+        return a, b
+
+    def colour_halves(self, spp: int) -> tuple[np.ndarray, np.ndarray]:
+        """``adaptive.RenderHalves``: colour of both halves at ``spp`` total samples."""
+        a, b = self.halves(spp // 2)
+        return a["color"], b["color"]
+
+    def render_seconds(self, samples: int) -> float:
+        """Seconds to trace ``samples`` camera samples at the probes' throughput."""
+        return samples * self.seconds / max(self.samples, 1)
+
+
+def probe_item(space: PerturbationSpace, render: RenderSettings, index: int, split: str, threshold: float,
+               max_spp: int, probe_resolution: int) -> ReferencePlan:
+    """Plan item ``index``'s reference. Renders: call it with ``pipeline.dataset.build.RENDER_LOCK``
+    held. Training items of ``render.reference.kind == 'nfor'`` get NFOR's fixed 4x-top-rung
+    spp (the NFOR time measured on the probe, scaled by pixels); every other item the adaptive
+    path-traced spp for ``threshold`` / ``max_spp``, doubling from 4x the top rung."""
+    t0 = time.perf_counter()
+    probe = _Probe(_probe_scene(space, render, index, probe_resolution),
+                   render_seeds(space.seed, index, PROBE_STREAM + 1)[PROBE_STREAM])
+    top = render.spp_ladder[-1]
+    pixels = render.width * render.height
+    if split == "train" and render.reference.kind == "nfor":
+        a, b = probe.halves(2 * top)
+        t = time.perf_counter()
+        nfor(a, b, device="cpu")
+        nfor_seconds = (time.perf_counter() - t) * pixels / (a["color"].shape[0] * a["color"].shape[1])
+        samples = 4 * top * pixels
+        return ReferencePlan(index, split, "nfor", 4 * top, estimate_rel_mse(a["color"], b["color"]), True, samples,
+                             probe.render_seconds(samples) + nfor_seconds, time.perf_counter() - t0)
+    found = adaptive_spp(probe.colour_halves, threshold, max_spp, max(2, min(4 * top, max_spp) // 2 * 2))
+    samples = found.spp * pixels
+    return ReferencePlan(index, split, "path_traced", found.spp, found.rel_mse, found.converged, samples,
+                         probe.render_seconds(samples), time.perf_counter() - t0)
+
+
+def plan_references(space: PerturbationSpace, render: RenderSettings, threshold: float, max_spp: int,
+                    probe_resolution: int, items: list[tuple[int, str]]) -> list[ReferencePlan]:
+    """``probe_item`` for every (index, split) of ``items``, one render at a time."""
+    from pipeline.dataset.build import RENDER_LOCK
+
+    plans = []
+    for index, split in items:
+        with RENDER_LOCK:
+            plans.append(probe_item(space, render, index, split, threshold, max_spp, probe_resolution))
+    return plans

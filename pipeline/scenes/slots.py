@@ -1,0 +1,117 @@
+"""Material slots in Mitsuba: one principled BSDF per slot whose base colour, roughness and
+metallic are always bitmap textures (constants are 2 x 2 bitmaps), so that any material family
+can later be written in place through ``mi.traverse`` (texture data and ``to_uv`` change; a
+different texture resolution is allowed). A slot with a normal map is wrapped in ``normalmap``,
+a two-sided slot in ``twosided``; ``principled_prefix`` gives the traverse prefix."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.scenes.converted import SlotMaterial, TextureRef
+from pipeline.scenes.textures import load_texture
+
+Texture = tuple[np.ndarray, np.ndarray]  # (H, W, C) float32 data, 3x3 to_uv matrix
+IDENTITY = np.eye(3)
+#: Mitsuba encoding of a flat tangent-space normal.
+FLAT_NORMAL = (0.5, 0.5, 1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class SlotState:
+    """Values written into one slot: textures (data, to_uv) for ``base_color`` (C = 3),
+    ``roughness`` and ``metallic`` (C = 1), scalars, and the normal map (C = 3, Mitsuba
+    encoding) when the slot has one."""
+
+    base_color: Texture
+    roughness: Texture
+    metallic: Texture
+    spec_trans: float = 0.0
+    eta: float = 1.5
+    clearcoat: float = 0.0
+    clearcoat_gloss: float = 1.0
+    normal: Texture | None = None
+
+
+def constant(value) -> Texture:
+    """A 2 x 2 texture of ``value`` (a float or an RGB triple)."""
+    v = np.atleast_1d(np.asarray(value, dtype=np.float32))
+    return np.broadcast_to(v, (2, 2, len(v))).copy(), IDENTITY
+
+
+def _texture(value, channels: int) -> Texture:
+    if not isinstance(value, TextureRef):
+        return constant(value)
+    data = load_texture(value)
+    if data.shape[-1] != channels:
+        data = np.repeat(data, channels, axis=-1) if data.shape[-1] == 1 else data[..., :1]
+    return np.ascontiguousarray(data, dtype=np.float32), np.asarray(value.uv_transform).reshape(3, 3)
+
+
+def _normal_map(ref: TextureRef) -> Texture:
+    """USD tangent normal (``scale * texel + bias`` in [-1, 1]; texels taken as already encoded
+    when scale and bias are left at identity) -> Mitsuba encoding in [0, 1], green flipped
+    because Mitsuba's v runs opposite to USD's t."""
+    data, to_uv = _texture(ref, 3)
+    if ref.scale[:3] == (1.0, 1.0, 1.0) and ref.bias[:3] == (0.0, 0.0, 0.0):
+        data = 2.0 * data - 1.0
+    data = data * np.array([1.0, -1.0, 1.0], np.float32)
+    return np.ascontiguousarray(0.5 * data + 0.5, dtype=np.float32), to_uv
+
+
+def base_state(material: SlotMaterial) -> SlotState:
+    """The slot as the stage authored it (texture files loaded)."""
+    return SlotState(
+        base_color=_texture(material.base_color, 3), roughness=_texture(material.roughness, 1),
+        metallic=_texture(material.metallic, 1), spec_trans=material.spec_trans,
+        eta=material.eta, clearcoat=material.clearcoat, clearcoat_gloss=material.clearcoat_gloss,
+        normal=None if material.normal_map is None else _normal_map(material.normal_map))
+
+
+def principled_prefix(slot: str, material: SlotMaterial) -> str:
+    """Traverse prefix of the slot's principled BSDF."""
+    return slot + (".brdf_0" if material.two_sided else "") + (
+        ".nested_bsdf" if material.normal_map is not None else "")
+
+
+def _bitmap(texture: Texture) -> dict:
+    import mitsuba as mi
+
+    data, to_uv = texture
+    return {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(data, dtype=np.float32)),
+            "raw": True, "filter_type": "bilinear", "wrap_mode": "repeat",
+            "to_uv": mi.ScalarAffineTransform3f(mi.ScalarMatrix3f(to_uv))}
+
+
+def slot_bsdf(material: SlotMaterial, state: SlotState) -> dict:
+    """Mitsuba BSDF dict of a slot in ``state``."""
+    bsdf: dict = {"type": "principled", "base_color": _bitmap(state.base_color),
+                  "roughness": _bitmap(state.roughness), "metallic": _bitmap(state.metallic),
+                  "spec_trans": state.spec_trans, "eta": state.eta, "clearcoat": state.clearcoat,
+                  "clearcoat_gloss": state.clearcoat_gloss}
+    if material.normal_map is not None:
+        bsdf = {"type": "normalmap", "normalmap": _bitmap(state.normal), "bsdf": bsdf}
+    if material.two_sided:
+        bsdf = {"type": "twosided", "bsdf": bsdf}
+    return bsdf
+
+
+def write_slot(params, slot: str, material: SlotMaterial, state: SlotState) -> None:
+    """Write ``state`` into the slot's traverse parameters (the caller calls ``update``). A
+    normal-mapped slot given no normal map gets a flat one."""
+    import mitsuba as mi
+
+    prefix = principled_prefix(slot, material)
+    textures = {"base_color": state.base_color, "roughness": state.roughness,
+                "metallic": state.metallic}
+    if material.normal_map is not None:
+        normal = state.normal if state.normal is not None else constant(FLAT_NORMAL)
+        textures[f"{slot}{'.brdf_0' if material.two_sided else ''}.normalmap"] = normal
+    for name, (data, to_uv) in textures.items():
+        key = name if "." in name else f"{prefix}.{name}"
+        params[f"{key}.data"] = mi.TensorXf(np.ascontiguousarray(data, dtype=np.float32))
+        params[f"{key}.to_uv"] = mi.ScalarAffineTransform3f(mi.ScalarMatrix3f(to_uv))
+    for name in ("spec_trans", "clearcoat", "clearcoat_gloss"):
+        params[f"{prefix}.{name}.value"] = float(getattr(state, name))
+    params[f"{prefix}.eta"] = float(state.eta)

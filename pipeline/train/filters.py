@@ -1,0 +1,40 @@
+"""Separable Gaussian filtering and the factor-2 resampling of multi-scale denoising (seed §5).
+
+Tensors are (N, C, H, W); every channel is filtered alike, borders replicate.
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+#: Down-sampling pre-filter: Gaussian of sigma 1 px, radius 2.
+DOWN_SIGMA, DOWN_RADIUS = 1.0, 2
+
+
+def gaussian_taps(sigma: float, radius: int, like: torch.Tensor) -> torch.Tensor:
+    """(2 radius + 1,) normalised Gaussian weights with ``like``'s dtype and device."""
+    t = torch.arange(-radius, radius + 1, dtype=like.dtype, device=like.device)
+    taps = torch.exp(-t * t / (2 * sigma * sigma))
+    return taps / taps.sum()
+
+
+def separable(x: torch.Tensor, taps: torch.Tensor, stride: int = 1) -> torch.Tensor:
+    """Convolve W then H with the 1-D ``taps`` (odd length), replicate padding, then keep every
+    ``stride``-th pixel: (N, C, ceil(H / stride), ceil(W / stride))."""
+    c, r = x.shape[1], len(taps) // 2
+    x = F.conv2d(F.pad(x, (r, r, 0, 0), mode="replicate"), taps.view(1, 1, 1, -1).expand(c, 1, 1, -1),
+                 stride=(1, stride), groups=c)
+    return F.conv2d(F.pad(x, (0, 0, r, r), mode="replicate"), taps.view(1, 1, -1, 1).expand(c, 1, -1, 1),
+                    stride=(stride, 1), groups=c)
+
+
+def downsample(x: torch.Tensor, variance: bool = False) -> torch.Tensor:
+    """Gaussian pre-filter, keep every other pixel. A variance of independent pixels goes through
+    the squared weights (seed §5.2)."""
+    taps = gaussian_taps(DOWN_SIGMA, DOWN_RADIUS, x)
+    return separable(x, taps * taps if variance else taps, stride=2)
+
+
+def upsample(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """Bilinear up-sampling to ``size`` (H, W)."""
+    return F.interpolate(x, size=size, mode="bilinear", align_corners=False)

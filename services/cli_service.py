@@ -1,0 +1,191 @@
+"""`mcdp serve | submit | status | cancel`: the pipeline as a service on a Prefect server
+(``PREFECT_API_URL``)."""
+from __future__ import annotations
+
+import asyncio
+import json
+from pathlib import Path
+from uuid import UUID
+
+import typer
+from rich.table import Table
+
+from services.console import err, fail, load_run_config
+from services.deployments import DEFAULT_DEPLOYMENT, DEPLOYMENTS, NIGHTLY_CRON, POOLS
+
+NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`) and "
+             "`export PREFECT_API_URL=http://HOST:4200/api`")
+STATES_HELP = "exit code: 0 Completed, 1 Failed, 3 Cancelled, 4 Crashed"
+
+
+def _api(quiet_logs: bool = True) -> str:
+    from services.env import configure_client
+
+    url = configure_client(quiet_logs)
+    if url is None:
+        fail(NO_SERVER)
+    return url
+
+
+def _run_id(text: str) -> UUID:
+    try:
+        return UUID(text)
+    except ValueError:
+        fail(f"RUN_ID: {text!r} is not a flow run id (a UUID, as `mcdp submit` prints)")
+
+
+def _pools(names: list[str]) -> list[str]:
+    bad = sorted(set(names) - set(POOLS))
+    if bad:
+        fail(f"--pool: {', '.join(bad)} is not a pool; use {' or '.join(POOLS)}")
+    return [POOLS[n] for n in dict.fromkeys(names)]
+
+
+def serve(
+    config: Path | None = typer.Option(None, "--config", help="run config that prefills every deployment's "
+                                       "parameter form and feeds the nightly schedule (without it the "
+                                       "schedule is registered inactive)"),
+    pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
+    work: bool = typer.Option(True, "--work/--no-work", help="run workers after registering (else exit)"),
+    register: bool = typer.Option(True, "--register/--no-register", help="register deployments, pools and "
+                                  "the gpu limit first (idempotent)"),
+    render_pool: str = typer.Option("cpu", "--render-pool", help="pool of the rendering deployments: cpu, or "
+                                    "gpu to render with cuda_ad_rgb on GPU workers"),
+    nightly_cron: str = typer.Option(NIGHTLY_CRON, "--nightly-cron", help="cron (UTC) of nightly-evaluation"),
+    gpu_slots: int | None = typer.Option(None, "--gpu-slots", min=1, help="size of the gpu concurrency limit "
+                                         "when it is created (default: GPUs here, at least 1)"),
+    limit: int | None = typer.Option(None, "--limit", min=1, help="most flow runs at once per pool here"),
+    workdir: Path = typer.Option(Path("."), "--workdir", help="directory flow runs start in: relative "
+                                 "work_dir values resolve against it"),
+) -> None:
+    """Register the deployments on the Prefect server and run workers for them.
+
+    Deployments: generate-dataset, render-references, extract-patches, train, evaluate,
+    nightly-evaluation, full-pipeline, on the server at PREFECT_API_URL; then process workers
+    for the chosen pools run their flow runs until Ctrl-C / SIGTERM. Scale out with
+    `mcdp serve --no-register --pool gpu` (or cpu) on more machines."""
+    pools = _pools(pool)
+    if render_pool not in POOLS:
+        fail(f"--render-pool: {render_pool!r} is not a pool; use {' or '.join(POOLS)}")
+    defaults = load_run_config(config, "mcdp serve") if config is not None else None
+    url = _api(quiet_logs=False)
+    from services import infra
+    from services.serve import register as register_all
+    from services.serve import stop_on_sigterm
+    from services.serve import work as work_pools
+
+    say = lambda line: err.print(line, highlight=False)  # noqa: E731
+    names: list[str] = []
+    if register:
+        names = asyncio.run(register_all(defaults, render_pool=render_pool, nightly_cron=nightly_cron,
+                                         working_dir=str(workdir.resolve()),
+                                         gpu_slots=gpu_slots or max(infra.visible_gpus(), 1), say=say))
+        say(f"[green]registered[/] {len(names)} deployments on {url}")
+        if defaults is None:
+            say("[yellow]note[/]: no --config, so nightly-evaluation's schedule is inactive")
+    print(json.dumps({"api": url, "deployments": names, "pools": pools if work else []}), flush=True)
+    if not work:
+        return
+    stop_on_sigterm()
+    try:
+        asyncio.run(work_pools(pools, limit, say))
+    except KeyboardInterrupt:
+        say("stopped")
+
+
+def submit(
+    spec: Path = typer.Argument(..., help="run config (kind: run_config)"),
+    deployment: str = typer.Option(DEFAULT_DEPLOYMENT, "--deployment", "-d",
+                                   help=f"one of: {', '.join(DEPLOYMENTS)}"),
+    param: list[str] = typer.Option([], "--param", "-p", help="KEY=VALUE: a flow parameter (store_path, "
+                                    "model_path, ...) or config.SECTION.FIELD=VALUE; VALUE is read as JSON "
+                                    "when it parses"),
+    wait: bool = typer.Option(False, "--wait", help=f"follow the run to its end; {STATES_HELP}"),
+) -> None:
+    """Submit a run config as a flow run of a deployment.
+
+    SPEC is validated here first (same errors as `mcdp validate`, exit 2); then a flow run is
+    created on the server at PREFECT_API_URL and its id and UI URL are printed."""
+    from schemas.io import SpecError
+    from services.deployments import lookup
+    from services.submit import parameters
+
+    cfg = load_run_config(spec, "mcdp submit")
+    try:
+        dep = lookup(deployment)
+    except KeyError as exc:
+        fail(f"--deployment: {exc.args[0]}")
+    url = _api()
+    try:
+        params = parameters(cfg, param, dep, str(spec))
+    except SpecError as exc:
+        fail(str(exc))
+    from prefect.exceptions import ObjectNotFound
+
+    from services.runs import exit_code, follow, run_url
+    from services.submit import create_run
+
+    try:
+        run = create_run(dep, params)
+    except ObjectNotFound:
+        fail(f"deployment {dep.full_name} is not registered on {url}; start `mcdp serve`", 1)
+    out = {"flow_run_id": str(run.id), "name": run.name, "deployment": dep.full_name, "url": run_url(run.id)}
+    err.print(f"[green]submitted[/] {dep.full_name}: flow run {run.name} {run.id}\n  {out['url']}", highlight=False)
+    if not wait:
+        print(json.dumps(out))
+        return
+    nodes = asyncio.run(follow(run.id, err))
+    state = nodes[0].run.state_type
+    out["state"] = state.value if state else None
+    print(json.dumps(out))
+    raise typer.Exit(exit_code(state))
+
+
+def status(run_id: str = typer.Argument(..., help="flow run id")) -> None:
+    """Show a flow run's state, its subflow runs and task runs.
+
+    The last stdout line is JSON; exit 0 whatever the run's state."""
+    rid = _run_id(run_id)
+    _api()
+    from prefect.exceptions import ObjectNotFound
+
+    from services.runs import read_tree, run_url
+
+    try:
+        nodes = asyncio.run(read_tree(rid))
+    except ObjectNotFound:
+        fail(f"no flow run {rid} on the server", 1)
+    table = Table("flow", "run", "state", "task runs")
+    for n in nodes:
+        tasks = ", ".join(f"{k.lower()} {v}" for k, v in sorted(n.tasks.items())) or "-"
+        table.add_row(n.label, n.run.name, n.state, tasks)
+    err.print(table)
+    err.print(run_url(rid), highlight=False)
+    print(json.dumps({"flow_run_id": str(rid), "state": nodes[0].state, "url": run_url(rid),
+                      "runs": [n.as_dict() for n in nodes]}))
+
+
+def cancel(run_id: str = typer.Argument(..., help="flow run id")) -> None:
+    """Cancel a flow run.
+
+    Its worker stops the run's process; exit 1 when the server refuses (e.g. the run ended)."""
+    rid = _run_id(run_id)
+    _api()
+    from prefect.exceptions import ObjectNotFound
+
+    from services.runs import cancel as cancel_run
+
+    try:
+        accepted, reason = asyncio.run(cancel_run(rid))
+    except ObjectNotFound:
+        fail(f"no flow run {rid} on the server", 1)
+    print(json.dumps({"flow_run_id": str(rid), "cancelling": accepted, "reason": reason}))
+    if not accepted:
+        fail(f"flow run {rid} was not cancelled: {reason or 'refused by the server'}", 1)
+    err.print(f"[green]cancelling[/] flow run {rid}")
+
+
+def register(app: typer.Typer) -> None:
+    for command in (serve, submit, status, cancel):
+        app.command()(command)
+

@@ -1,0 +1,90 @@
+"""The deployments `mcdp serve` registers: which flow, which work pool, which schedule."""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from schemas.run import RunConfig
+
+Pool = Literal["cpu", "gpu"]
+#: Work pool names by kind; CPU workers poll the first, GPU workers the second.
+POOLS: dict[str, str] = {"cpu": "mcdp-cpu", "gpu": "mcdp-gpu"}
+NIGHTLY_CRON = "0 2 * * *"
+DEFAULT_DEPLOYMENT = "full-pipeline"
+
+
+@dataclass(frozen=True)
+class DeploymentSpec:
+    name: str
+    entrypoint: str  #: module:function of the flow
+    pool: Pool | Literal["render"]  #: "render": the pool chosen for rendering (`--render-pool`)
+    description: str
+    nightly: bool = False
+
+    def flow(self):
+        """The Prefect flow object (imports the flow module)."""
+        module, attr = self.entrypoint.split(":")
+        return getattr(importlib.import_module(module), attr)
+
+    @property
+    def flow_name(self) -> str:
+        return self.flow().name
+
+    @property
+    def full_name(self) -> str:
+        """``flow-name/deployment-name``, as ``run_deployment`` wants it."""
+        return f"{self.flow_name}/{self.name}"
+
+
+DEPLOYMENTS: dict[str, DeploymentSpec] = {d.name: d for d in (
+    DeploymentSpec("generate-dataset", "pipeline.flows.dataset:generate_dataset", "render",
+                   "Render every missing item of the run's dataset store (resumes)."),
+    DeploymentSpec("render-references", "pipeline.flows.references:render_references", "render",
+                   "Render the store's reference images (with their items)."),
+    DeploymentSpec("extract-patches", "pipeline.flows.patches:extract_patches", "cpu",
+                   "Augmented training patches from the store's training items."),
+    DeploymentSpec("train", "pipeline.flows.training:train_model", "gpu",
+                   "Train the configured KPCN denoiser on the patch store."),
+    DeploymentSpec("evaluate", "pipeline.flows.evaluation:evaluate_model", "cpu",
+                   "Evaluate a checkpoint on the held-out items: HTML + JSON report."),
+    DeploymentSpec("nightly-evaluation", "pipeline.flows.evaluation:evaluate_model", "cpu",
+                   "The evaluation on a cron schedule (default 02:00 UTC).", nightly=True),
+    DeploymentSpec("full-pipeline", "pipeline.flows.pipeline:run_pipeline", "gpu",
+                   "Dataset -> patches -> training -> evaluation."),
+)}
+
+
+def lookup(name: str) -> DeploymentSpec:
+    """The deployment called ``name`` (short name or ``flow/deployment``); KeyError naming the
+    known ones otherwise."""
+    short = name.rsplit("/", 1)[-1]
+    if short not in DEPLOYMENTS:
+        raise KeyError(f"no deployment {name!r}; known: {', '.join(DEPLOYMENTS)}")
+    return DEPLOYMENTS[short]
+
+
+def pool_of(spec: DeploymentSpec, render_pool: Pool) -> str:
+    return POOLS[render_pool if spec.pool == "render" else spec.pool]
+
+
+async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightly_cron: str = NIGHTLY_CRON,
+          working_dir: str) -> list[Any]:
+    """RunnerDeployments for every entry of ``DEPLOYMENTS``: module entrypoints (the project
+    is installed where workers run), typed parameter forms whose ``config`` defaults to
+    ``defaults``, parameter schemas enforced by the server, flow runs started in
+    ``working_dir``. Without ``defaults`` the nightly schedule is created inactive."""
+    from prefect.deployments.runner import EntrypointType
+    from prefect.schedules import Cron
+
+    params = {"config": defaults.model_dump(mode="json")} if defaults is not None else {}
+    out = []
+    for spec in DEPLOYMENTS.values():
+        schedule = (Cron(nightly_cron, timezone="UTC", active=defaults is not None, slug="nightly")
+                    if spec.nightly else None)
+        out.append(await spec.flow().ato_deployment(
+            name=spec.name, description=spec.description, parameters=params,
+            schedules=[schedule] if schedule else None, tags=["mcdp"],
+            work_pool_name=pool_of(spec, render_pool), job_variables={"working_dir": working_dir},
+            entrypoint_type=EntrypointType.MODULE_PATH, enforce_parameter_schema=True))
+    return out

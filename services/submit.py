@@ -1,0 +1,85 @@
+"""`mcdp submit`: a run config plus ``--param k=v`` pairs -> validated flow-run parameters ->
+a flow run of a deployment on the server."""
+from __future__ import annotations
+
+import inspect
+import json
+import typing
+from typing import Any
+
+from pydantic import TypeAdapter, ValidationError
+
+from schemas.io import SpecError, parse
+from schemas.run import RunConfig
+from services.deployments import DeploymentSpec
+
+CONFIG_PREFIX = "config."
+
+
+def parse_pairs(pairs: list[str]) -> dict[str, str]:
+    """``k=v`` -> {k: v} (raw strings)."""
+    out: dict[str, str] = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or not key:
+            raise SpecError(f"--param {pair!r}: expected KEY=VALUE")
+        out[key] = raw
+    return out
+
+
+def _json_or_text(raw: str) -> Any:
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError:
+        return raw
+
+
+def _set(doc: dict[str, Any], dotted: str, value: Any) -> None:
+    *parents, leaf = dotted.split(".")
+    for key in parents:
+        child = doc.setdefault(key, {})
+        if not isinstance(child, dict):
+            raise SpecError(f"--param config.{dotted}: {key} is not a section")
+        doc = child
+    doc[leaf] = value
+
+
+def _typed(name: str, annotation: Any, raw: str) -> Any:
+    """``raw`` as the parameter's type: the string itself when the type takes strings, else
+    its JSON value."""
+    adapter = TypeAdapter(annotation)
+    for value in dict.fromkeys([raw, _json_or_text(raw)]):
+        try:
+            adapter.validate_python(value)
+            return value
+        except ValidationError as exc:
+            problem = exc.errors()[0]["msg"]
+    raise SpecError(f"--param {name}: {problem} (got {raw!r})")
+
+
+def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, source: str) -> dict[str, Any]:
+    """JSON parameters for a run of ``deployment``: ``config`` with every
+    ``config.SECTION.FIELD=VALUE`` applied (VALUE read as JSON when it parses) and the flow's
+    other parameters; SpecError naming the bad field or parameter, like `mcdp validate`."""
+    given = parse_pairs(pairs)
+    doc = config.model_dump(mode="json")
+    for key in [k for k in given if k.startswith(CONFIG_PREFIX)]:
+        _set(doc, key.removeprefix(CONFIG_PREFIX), _json_or_text(given.pop(key)))
+    flow = deployment.flow()
+    known = inspect.signature(flow.fn).parameters
+    unknown = sorted(set(given) - set(known) | ({"config"} & set(given)))
+    if unknown:
+        others = [k for k in known if k != "config"]
+        takes = f"{', '.join(others)} and config.SECTION.FIELD" if others else "only config.SECTION.FIELD"
+        raise SpecError(f"--param {', '.join(unknown)}: {deployment.name} takes {takes}")
+    hints = typing.get_type_hints(flow.fn)
+    params = {"config": parse(doc, source, RunConfig).model_dump(mode="json")}
+    params.update({name: _typed(name, hints[name], raw) for name, raw in given.items()})
+    return params
+
+
+def create_run(deployment: DeploymentSpec, params: dict[str, Any]):
+    """Create (not wait for) a flow run of ``deployment``; returns the FlowRun."""
+    from prefect.deployments import run_deployment
+
+    return run_deployment(deployment.full_name, parameters=params, timeout=0)

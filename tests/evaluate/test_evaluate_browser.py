@@ -1,0 +1,60 @@
+"""The report in headless Chromium (Debian's chromium + chromium-driver through selenium): every
+image decodes, the console stays clean; a screenshot is kept under test-artifacts/."""
+import shutil
+
+import pytest
+
+from tests.conftest import REPO
+
+ARTIFACTS = REPO / "test-artifacts"
+BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+pytestmark = pytest.mark.skipif(
+    BROWSER is None or DRIVER is None,
+    reason="Debian chromium and chromium-driver are not installed (scripts/bootstrap.sh installs them as root)")
+
+_IMAGES = "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.alt])"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from selenium import webdriver
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = BROWSER
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                "--window-size=1400,1000"):
+        opts.add_argument(arg)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=DRIVER))
+    yield driver
+    driver.quit()
+
+
+def _open(driver, path) -> tuple[list, list]:
+    """Load ``path``; (images as [complete, naturalWidth, alt], SEVERE console entries)."""
+    driver.get(path.resolve().as_uri())
+    driver.execute_script("return document.readyState")
+    return driver.execute_script(_IMAGES), [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def test_the_checks_catch_broken_images_and_console_errors(browser, tmp_path):
+    page = tmp_path / "broken.html"
+    page.write_text("<html><body><img src='data:image/png;base64,AAAA' alt='bad'>"
+                    "<script>console.error('deliberate')</script></body></html>")
+    images, errors = _open(browser, page)
+    assert images == [[True, 0, "bad"]] and any("deliberate" in e["message"] for e in errors)
+
+
+@pytest.mark.pipeline_data
+def test_report_renders_in_chromium(browser, store_report):
+    from pathlib import Path
+
+    images, errors = _open(browser, Path(store_report[0]))
+    assert len(images) > 10 and all(done and width > 0 for done, width, _ in images), images
+    assert errors == []
+    height = browser.execute_script("return document.documentElement.scrollHeight")
+    browser.set_window_size(1400, min(height, 16000))
+    ARTIFACTS.mkdir(exist_ok=True)
+    shot = ARTIFACTS / "evaluation-report.png"
+    assert browser.save_screenshot(str(shot)) and shot.stat().st_size > 10_000

@@ -1,0 +1,38 @@
+import numpy as np
+import pytest
+
+from pipeline.evaluate.catalog import model_entry
+from pipeline.train.cost import model_cost
+from pipeline.train.loop import train
+from schemas.run import ModelSpec
+from tests.evaluate.conftest import TINY_TRAINING
+from tests.synthetic import synthetic_item
+
+
+@pytest.fixture(scope="module")
+def held_out():
+    return synthetic_item(40, height=24, width=28, ladder=[1, 2, 4], split="validation")
+
+
+def test_model_entry_and_kernel_split(synthetic_patches, held_out, tmp_path):
+    path = train(synthetic_patches, TINY_TRAINING, str(tmp_path / "kpcn"))
+    entry = model_entry(ModelSpec(name="kpcn", path=path))
+    cost = model_cost(TINY_TRAINING)
+    assert (entry.info.family, entry.info.device, entry.info.source) == ("model", "cpu", path)
+    assert entry.info.params == cost.params > 0 and entry.info.flops_per_mpx == cost.flops_per_mpx > 0
+    buffers, ref = held_out.buffers(4), held_out.reference
+    out = entry.method.fn(buffers)
+    split = entry.split(buffers, ref)
+    np.testing.assert_allclose(split.output, out, rtol=1e-6, atol=1e-7)
+    # the kernels are linear in what they filter: on the noisy colour they give the output back,
+    # on a constant image (softmax kernels sum to 1) that constant: no bias
+    np.testing.assert_allclose(entry.split(buffers, buffers["color"]).filtered_reference, out, rtol=1e-4, atol=1e-5)
+    flat = np.full_like(ref, 0.7)
+    np.testing.assert_allclose(entry.split(buffers, flat).filtered_reference, flat, rtol=1e-5)
+    assert not np.allclose(split.filtered_reference, ref)  # a real image is blurred: bias
+
+
+def test_kernel_split_is_none_for_a_factorised_model(synthetic_patches, held_out, tmp_path):
+    cfg = TINY_TRAINING.model_copy(update={"factorize": True, "steps": 2})
+    entry = model_entry(ModelSpec(name="fact", path=train(synthetic_patches, cfg, str(tmp_path / "f"))))
+    assert entry.split(held_out.buffers(4), held_out.reference) is None

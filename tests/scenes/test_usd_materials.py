@@ -1,0 +1,143 @@
+"""Material conversion: texture lookups (rendered), colour spaces, UV transforms, normal maps,
+glass, emission, MaterialX approximation and the displayColor fallback."""
+from __future__ import annotations
+
+import mitsuba as mi
+import numpy as np
+import pytest
+from PIL import Image
+from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade
+from tests.scenes.stage_builders import add_material, bind, look_at_camera, new_stage, st_quad, textured_material
+
+from pipeline.evaluate.tonemap import srgb_oetf
+from pipeline.scenes.converted import TextureRef
+from pipeline.scenes.mitsuba import build_scene
+from pipeline.scenes.usd import convert_stage
+
+#: 2 x 2 texture: top row red, green; bottom row blue, white (linear values).
+QUADRANTS = np.array([[[0.8, 0.1, 0.1], [0.1, 0.8, 0.1]], [[0.1, 0.1, 0.8], [0.9, 0.9, 0.9]]])
+ALBEDO = {"type": "aov", "aovs": "albedo:albedo"}
+
+
+def write_srgb(path, linear: np.ndarray) -> str:
+    Image.fromarray(np.rint(255 * srgb_oetf(linear)).astype(np.uint8)).save(path)
+    return str(path)
+
+
+def quad_scene(tmp_path, material_factory):
+    stage = new_stage(path=str(tmp_path / "scene.usda"))
+    quad = st_quad(stage, "/World/Quad")
+    bind(quad, material_factory(stage))
+    look_at_camera(stage, "/World/Camera", (0, 0, 2.0), (0, 0, 0), focal=40.0, h_aperture=36.0, v_aperture=36.0)
+    light = UsdLux.DomeLight.Define(stage, "/World/Sky")
+    light.CreateIntensityAttr(1.0)
+    stage.Save()
+    return stage
+
+
+def test_texture_lookup_renders_the_quadrants(tmp_path):
+    file = write_srgb(tmp_path / "quad.png", QUADRANTS.repeat(8, axis=0).repeat(8, axis=1))  # 16 x 16
+    stage = quad_scene(tmp_path, lambda s: textured_material(s, "paint", file))
+    conv = convert_stage(stage)
+    assert conv.warnings == []
+    assert isinstance(conv.scene_dict["paint"].base_color, TextureRef)
+    img = np.array(mi.render(build_scene(conv, 8, 8, ALBEDO), spp=4))[..., -3:]
+    # the quad fills the view: image top-left = texture top-left (st (0, 1) at the top)
+    for (row, col), rgb in {(1, 1): QUADRANTS[0, 0], (1, 6): QUADRANTS[0, 1],
+                            (6, 1): QUADRANTS[1, 0], (6, 6): QUADRANTS[1, 1]}.items():
+        np.testing.assert_allclose(img[row, col], rgb, atol=0.02)
+
+
+def test_raw_channel_scale_bias_and_uv_transform(tmp_path):
+    from pipeline.scenes.slots import base_state
+
+    gray = np.zeros((2, 2, 3))
+    gray[..., 1] = [[0.2, 0.4], [0.6, 0.8]]
+    Image.fromarray(np.rint(255 * gray).astype(np.uint8)).save(tmp_path / "rough.png")
+
+    def factory(stage):
+        material = textured_material(stage, "m", str(tmp_path / "rough.png"), "raw", "roughness", "g")
+        tex = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/m/Tex"))
+        tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(0.5, 0.5, 0.5, 1))
+        tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(0.1, 0.1, 0.1, 0))
+        xf = UsdShade.Shader.Define(stage, "/World/Looks/m/Tile")
+        xf.CreateIdAttr("UsdTransform2d")
+        xf.CreateInput("scale", Sdf.ValueTypeNames.Float2).Set(Gf.Vec2f(2, 4))
+        reader = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/m/St"))
+        xf.CreateInput("in", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.GetOutput("result"))
+        tex.GetInput("st").ConnectToSource(xf.CreateOutput("result", Sdf.ValueTypeNames.Float2))
+        return material
+
+    conv = convert_stage(quad_scene(tmp_path, factory))
+    state = base_state(conv.scene_dict["m"])
+    data, to_uv = state.roughness
+    np.testing.assert_allclose(data[..., 0], 0.5 * np.round(gray[..., 1] * 255) / 255 + 0.1, atol=1e-6)
+    # Mitsuba uv = (s, 1 - t): st' = diag(2, 4) st becomes u' = 2u, v' = 4v - 3
+    np.testing.assert_allclose(to_uv, [[2, 0, 0], [0, 4, -3], [0, 0, 1]], atol=1e-6)
+
+
+def test_normal_map_glass_emission_and_clearcoat(tmp_path):
+    flat = np.full((2, 2, 3), [0.5, 0.5, 1.0])
+    Image.fromarray(np.rint(255 * flat).astype(np.uint8)).save(tmp_path / "n.png")
+
+    def factory(stage):
+        material = textured_material(stage, "bumpy", str(tmp_path / "n.png"), "raw", "normal")
+        surface = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/bumpy/Surface"))
+        surface.CreateInput("clearcoat", Sdf.ValueTypeNames.Float).Set(1.0)
+        surface.CreateInput("clearcoatRoughness", Sdf.ValueTypeNames.Float).Set(0.2)
+        return material
+
+    stage = quad_scene(tmp_path, factory)
+    glass = add_material(stage, "glass")
+    glass_surface = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/glass/Surface"))
+    glass_surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(0.0)
+    glass_surface.CreateInput("ior", Sdf.ValueTypeNames.Float).Set(1.33)
+    bind(st_quad(stage, "/World/Pane", z=0.5), glass)
+    glow = add_material(stage, "glow")
+    UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/glow/Surface")).CreateInput(
+        "emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(2, 1, 0))
+    bind(st_quad(stage, "/World/Panel", half=0.2, z=1.0), glow)
+    conv = convert_stage(stage)
+    assert conv.warnings == []
+    bumpy, pane, panel = conv.scene_dict["bumpy"], conv.scene_dict["glass"], conv.scene_dict["glow"]
+    assert isinstance(bumpy.normal_map, TextureRef)
+    assert (bumpy.clearcoat, bumpy.clearcoat_gloss) == (1.0, pytest.approx(0.8))
+    assert (pane.spec_trans, pane.eta) == (1.0, pytest.approx(1.33))
+    assert panel.emission == (2.0, 1.0, 0.0)
+    scene = build_scene(conv, 8, 8, {"type": "path", "max_depth": 4})
+    params = mi.traverse(scene)
+    assert "bumpy.nested_bsdf.base_color.data" in params and "bumpy.normalmap.data" in params
+    emitters = [s for s in scene.shapes() if s.emitter() is not None]
+    assert [s.id() for s in emitters] == ["World_Panel"]
+    assert np.isfinite(np.array(mi.render(scene, spp=2))).all()
+
+
+def test_materialx_is_approximated_and_unknown_shaders_fall_back(tmp_path):
+    stage = new_stage()
+    mtlx = UsdShade.Material.Define(stage, "/World/Looks/mtlx")
+    shader = UsdShade.Shader.Define(stage, "/World/Looks/mtlx/Std")
+    shader.CreateIdAttr("ND_standard_surface_surfaceshader")
+    shader.CreateInput("base_color", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.5, 0.2, 0.1))
+    shader.CreateInput("base", Sdf.ValueTypeNames.Float).Set(0.8)
+    shader.CreateInput("metalness", Sdf.ValueTypeNames.Float).Set(1.0)
+    shader.CreateInput("transmission", Sdf.ValueTypeNames.Float).Set(0.0)
+    mtlx.CreateSurfaceOutput("mtlx").ConnectToSource(shader.ConnectableAPI(), "out")
+    bind(st_quad(stage, "/World/A"), mtlx)
+    odd = UsdShade.Material.Define(stage, "/World/Looks/odd")
+    other = UsdShade.Shader.Define(stage, "/World/Looks/odd/Osl")
+    other.CreateIdAttr("SomeStudioShader")
+    odd.CreateSurfaceOutput().ConnectToSource(other.ConnectableAPI(), "out")
+    quad = st_quad(stage, "/World/B")
+    bind(quad, odd)
+    UsdGeom.Gprim(quad).CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(
+        [Gf.Vec3f(1, 0, 0), Gf.Vec3f(1, 0, 0), Gf.Vec3f(0, 0, 1), Gf.Vec3f(0, 0, 1)])
+    conv = convert_stage(stage)
+    approx = conv.scene_dict["mtlx"]
+    assert approx.base_color == pytest.approx((0.4, 0.16, 0.08)) and approx.metallic == 1.0
+    assert approx.source == "MaterialX ND_standard_surface_surfaceshader"
+    fallback = conv.scene_dict["World_B"].slot
+    assert fallback == "display_800080"
+    assert conv.scene_dict[fallback].base_color == pytest.approx((0.5, 0.0, 0.5))
+    text = "\n".join(conv.warnings)
+    assert "approximated by a principled BSDF" in text and "found SomeStudioShader" in text
+    assert "displayColor averaged" in text
