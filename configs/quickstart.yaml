@@ -28,3 +28,11 @@ training:
   seed: 0
 evaluation:
   timing_repeats: 3
+  methods: ["*"]          # noisy, Gaussian, NL-means, NFOR, every OIDN mode, the run's model
+  model_sweep:            # "model no more than a scene needs": smallest model within 2% of the best
+    enabled: true
+    blocks: [1, 2]
+    channels: [8, 16]
+    kernel_sizes: [3, 5]
+    steps: 100
+    tolerance: 0.02

@@ -8,7 +8,14 @@ PY=${PYTHON:-python3}
 VENV=.venv
 STAMP="$VENV/.mcdp-installed"
 
-have_llvm() { ls /usr/lib/x86_64-linux-gnu/libLLVM.so.{2?,1[6-9]}* /usr/lib/llvm-{1[6-9],2?}/lib/libLLVM*.so* >/dev/null 2>&1; }
+have_llvm() {  # any libLLVM >= 16 (each pattern tried on its own: one unmatched glob must not hide another)
+  local p
+  for p in '/usr/lib/x86_64-linux-gnu/libLLVM.so.1[6-9]*' '/usr/lib/x86_64-linux-gnu/libLLVM.so.[2-9][0-9]*' \
+           '/usr/lib/llvm-1[6-9]/lib/libLLVM*.so*' '/usr/lib/llvm-[2-9][0-9]/lib/libLLVM*.so*'; do
+    compgen -G "$p" >/dev/null && return 0
+  done
+  return 1
+}
 if ! have_llvm; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "[bootstrap] installing libllvm19 (Mitsuba llvm_ad_rgb needs LLVM >= 16)" >&2

@@ -58,6 +58,29 @@ def run(config: Path = typer.Argument(..., help="run config (kind: run_config), 
 
 
 @app.command()
+def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_config); its evaluation section"),
+             model: Path | None = typer.Option(None, "--model", help="checkpoint (default: the run's model.pt)"),
+             store: Path | None = typer.Option(None, "--store", help="dataset store (default: the run's)"),
+             out: Path | None = typer.Option(None, "--out", help="report directory (default: the run's report/)")) -> None:
+    """Evaluate every selected method (noisy, baselines, NFOR, OIDN, models) on the store's
+    held-out items through Prefect on the embedded default: HTML + JSON report."""
+    cfg = load_run_config(config, "mcdp evaluate")
+    from pipeline.paths import RunPaths
+    from services.env import configure_prefect
+
+    for path, option in ((model, "--model"), (store, "--store")):
+        if path is not None and not path.exists():
+            _fail(f"{option}: no such path {path}")
+    configure_prefect(RunPaths.of(cfg).prefect_home)
+    from pipeline.flows.evaluation import evaluate_model
+
+    outputs = evaluate_model(cfg, model_path=str(model) if model else None, store_path=str(store) if store else None,
+                             out_dir=str(out) if out else None)
+    err.print(f"[green]done[/]: report at {outputs['report_html']}")
+    print(json.dumps(outputs))
+
+
+@app.command()
 def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)")) -> None:
     """Show a store's items, spp ladder, buffers, completeness and non-finite counts."""
     from pipeline.store import DatasetStore, StoreError, buffer_names

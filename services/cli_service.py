@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from services.console import err, fail, load_run_config
-from services.deployments import DEFAULT_DEPLOYMENT, DEPLOYMENTS, NIGHTLY_CRON, POOLS
+from services.deployments import DEFAULT_DEPLOYMENT, DEPLOYMENTS, NIGHTLY_CRON, POOLS, TRAINING_CRON
 
 NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`) and "
              "`export PREFECT_API_URL=http://HOST:4200/api`")
@@ -43,8 +43,8 @@ def _pools(names: list[str]) -> list[str]:
 
 def serve(
     config: Path | None = typer.Option(None, "--config", help="run config that prefills every deployment's "
-                                       "parameter form and feeds the nightly schedule (without it the "
-                                       "schedule is registered inactive)"),
+                                       "parameter form and feeds the schedules (without it the "
+                                       "schedules are registered inactive)"),
     pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
     work: bool = typer.Option(True, "--work/--no-work", help="run workers after registering (else exit)"),
     register: bool = typer.Option(True, "--register/--no-register", help="register deployments, pools and "
@@ -52,6 +52,7 @@ def serve(
     render_pool: str = typer.Option("cpu", "--render-pool", help="pool of the rendering deployments: cpu, or "
                                     "gpu to render with cuda_ad_rgb on GPU workers"),
     nightly_cron: str = typer.Option(NIGHTLY_CRON, "--nightly-cron", help="cron (UTC) of nightly-evaluation"),
+    training_cron: str = typer.Option(TRAINING_CRON, "--training-cron", help="cron (UTC) of scheduled-training"),
     gpu_slots: int | None = typer.Option(None, "--gpu-slots", min=1, help="size of the gpu concurrency limit "
                                          "when it is created (default: GPUs here, at least 1)"),
     limit: int | None = typer.Option(None, "--limit", min=1, help="most flow runs at once per pool here"),
@@ -60,8 +61,8 @@ def serve(
 ) -> None:
     """Register the deployments on the Prefect server and run workers for them.
 
-    Deployments: generate-dataset, render-references, extract-patches, train, evaluate,
-    nightly-evaluation, full-pipeline, on the server at PREFECT_API_URL; then process workers
+    Deployments: generate-dataset, render-references, extract-patches, train, scheduled-training,
+    evaluate, nightly-evaluation, denoise-store, full-pipeline, on the server at PREFECT_API_URL; then process workers
     for the chosen pools run their flow runs until Ctrl-C / SIGTERM. Scale out with
     `mcdp serve --no-register --pool gpu` (or cpu) on more machines."""
     pools = _pools(pool)
@@ -78,11 +79,12 @@ def serve(
     names: list[str] = []
     if register:
         names = asyncio.run(register_all(defaults, render_pool=render_pool, nightly_cron=nightly_cron,
-                                         working_dir=str(workdir.resolve()),
+                                         training_cron=training_cron, working_dir=str(workdir.resolve()),
                                          gpu_slots=gpu_slots or max(infra.visible_gpus(), 1), say=say))
         say(f"[green]registered[/] {len(names)} deployments on {url}")
         if defaults is None:
-            say("[yellow]note[/]: no --config, so nightly-evaluation's schedule is inactive")
+            say("[yellow]note[/]: no --config, so the nightly-evaluation and scheduled-training "
+                "schedules are inactive")
     print(json.dumps({"api": url, "deployments": names, "pools": pools if work else []}), flush=True)
     if not work:
         return

@@ -11,6 +11,7 @@ Pool = Literal["cpu", "gpu"]
 #: Work pool names by kind; CPU workers poll the first, GPU workers the second.
 POOLS: dict[str, str] = {"cpu": "mcdp-cpu", "gpu": "mcdp-gpu"}
 NIGHTLY_CRON = "0 2 * * *"
+TRAINING_CRON = "0 0 * * *"
 DEFAULT_DEPLOYMENT = "full-pipeline"
 
 
@@ -20,7 +21,7 @@ class DeploymentSpec:
     entrypoint: str  #: module:function of the flow
     pool: Pool | Literal["render"]  #: "render": the pool chosen for rendering (`--render-pool`)
     description: str
-    nightly: bool = False
+    schedule: Literal["nightly", "training"] | None = None  #: which cron option schedules it
 
     def flow(self):
         """The Prefect flow object (imports the flow module)."""
@@ -46,10 +47,16 @@ DEPLOYMENTS: dict[str, DeploymentSpec] = {d.name: d for d in (
                    "Augmented training patches from the store's training items."),
     DeploymentSpec("train", "pipeline.flows.training:train_model", "gpu",
                    "Train the configured KPCN denoiser on the patch store."),
+    DeploymentSpec("scheduled-training", "pipeline.flows.training:train_on_newest", "gpu",
+                   "Patches and training from the newest complete dataset (default 00:00 UTC).",
+                   schedule="training"),
     DeploymentSpec("evaluate", "pipeline.flows.evaluation:evaluate_model", "cpu",
                    "Evaluate a checkpoint on the held-out items: HTML + JSON report."),
-    DeploymentSpec("nightly-evaluation", "pipeline.flows.evaluation:evaluate_model", "cpu",
-                   "The evaluation on a cron schedule (default 02:00 UTC).", nightly=True),
+    DeploymentSpec("nightly-evaluation", "pipeline.flows.evaluation:nightly_evaluation", "cpu",
+                   "The newest model on the fixed validation set, appended to the nightly history "
+                   "(default 02:00 UTC).", schedule="nightly"),
+    DeploymentSpec("denoise-store", "pipeline.flows.denoise:denoise_store", "gpu",
+                   "Denoise every complete item of a store with a trained model (EXR out)."),
     DeploymentSpec("full-pipeline", "pipeline.flows.pipeline:run_pipeline", "gpu",
                    "Dataset -> patches -> training -> evaluation."),
 )}
@@ -69,20 +76,25 @@ def pool_of(spec: DeploymentSpec, render_pool: Pool) -> str:
 
 
 async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightly_cron: str = NIGHTLY_CRON,
-          working_dir: str) -> list[Any]:
+                training_cron: str = TRAINING_CRON, working_dir: str) -> list[Any]:
     """RunnerDeployments for every entry of ``DEPLOYMENTS``: module entrypoints (the project
-    is installed where workers run), typed parameter forms whose ``config`` defaults to
-    ``defaults``, parameter schemas enforced by the server, flow runs started in
-    ``working_dir``. Without ``defaults`` the nightly schedule is created inactive."""
+    is installed where workers run), typed parameter forms whose ``config`` (where the flow has
+    one) defaults to ``defaults``, parameter schemas enforced by the server, flow runs started
+    in ``working_dir``. Without ``defaults`` the schedules are created inactive."""
+    import inspect
+
     from prefect.deployments.runner import EntrypointType
     from prefect.schedules import Cron
 
-    params = {"config": defaults.model_dump(mode="json")} if defaults is not None else {}
+    crons = {"nightly": nightly_cron, "training": training_cron}
     out = []
     for spec in DEPLOYMENTS.values():
-        schedule = (Cron(nightly_cron, timezone="UTC", active=defaults is not None, slug="nightly")
-                    if spec.nightly else None)
-        out.append(await spec.flow().ato_deployment(
+        flow = spec.flow()
+        takes_config = "config" in inspect.signature(flow.fn).parameters
+        params = {"config": defaults.model_dump(mode="json")} if defaults is not None and takes_config else {}
+        schedule = (Cron(crons[spec.schedule], timezone="UTC", active=defaults is not None, slug=spec.schedule)
+                    if spec.schedule else None)
+        out.append(await flow.ato_deployment(
             name=spec.name, description=spec.description, parameters=params,
             schedules=[schedule] if schedule else None, tags=["mcdp"],
             work_pool_name=pool_of(spec, render_pool), job_variables={"working_dir": working_dir},

@@ -14,8 +14,8 @@ from services import deployments, infra
 from services.deployments import Pool
 
 
-async def register(defaults: RunConfig | None, *, render_pool: Pool, nightly_cron: str, working_dir: str,
-                   gpu_slots: int, say: Callable[[str], None]) -> list[str]:
+async def register(defaults: RunConfig | None, *, render_pool: Pool, nightly_cron: str, training_cron: str,
+                   working_dir: str, gpu_slots: int, say: Callable[[str], None]) -> list[str]:
     """Create the work pools and the ``gpu`` limit if missing, apply every deployment; returns
     their full names."""
     async with get_client() as client:
@@ -26,7 +26,7 @@ async def register(defaults: RunConfig | None, *, render_pool: Pool, nightly_cro
             say(f"created global concurrency limit gpu ({gpu_slots} slots)")
     names = []
     for dep in await deployments.build(defaults, render_pool=render_pool, nightly_cron=nightly_cron,
-                                 working_dir=working_dir):
+                                       training_cron=training_cron, working_dir=working_dir):
         await dep.aapply()
         names.append(f"{dep.flow_name}/{dep.name}")
     return names

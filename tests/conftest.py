@@ -20,7 +20,8 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def tiny_config(work_dir: str | Path, name: str = "tiny"):
-    """The quickstart run config shrunk for tests: 32x32, ladder 1..8, 3 train + 2 validation."""
+    """The quickstart run config shrunk for tests: 32x32, ladder 1..8, 3 train + 2 validation,
+    30 training steps, a two-model size sweep of 10 steps each."""
     from schemas.io import load
 
     cfg = load(REPO / "configs" / "quickstart.yaml")
@@ -36,6 +37,8 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     cfg.training.steps = 30
     cfg.training.time_budget_s = None
     cfg.evaluation.timing_repeats = 1
+    sweep = cfg.evaluation.model_sweep
+    sweep.blocks, sweep.channels, sweep.kernel_sizes, sweep.steps = [1], [4, 8], [3], 10
     return cfg
 
 

@@ -1,41 +1,130 @@
-"""The end-to-end pipeline through Prefect (one shared ephemeral server)."""
+"""The end-to-end pipeline through Prefect (one shared ephemeral server), then the flows that
+build on its outputs: artifacts, nightly evaluation, scheduled training, store denoising and
+`mcdp evaluate`."""
+import asyncio
 import json
+import os
 
 import numpy as np
+import pytest
+from typer.testing import CliRunner
 
 from pipeline.store import DatasetStore
-from schemas.report import EvaluationReport
+from schemas.report import EvaluationReport, History
 from tests.conftest import tiny_config
 
 
-def test_run_pipeline_end_to_end_through_prefect(prefect_harness, tmp_path):
-    from prefect.client.orchestration import get_client
-
+@pytest.fixture(scope="module")
+def e2e(prefect_harness, tmp_path_factory):
+    """One tiny run_pipeline; returns (config, outputs)."""
     from pipeline.flows.pipeline import run_pipeline
 
-    cfg = tiny_config(tmp_path, name="e2e")
-    out = run_pipeline(cfg)
+    cfg = tiny_config(tmp_path_factory.mktemp("e2e-work"), name="e2e")
+    return cfg, run_pipeline(cfg)
+
+
+def _read(reader: str, **kwargs):
+    from prefect.client.orchestration import get_client
+
+    async def go():
+        async with get_client() as client:
+            return await getattr(client, reader)(**kwargs)
+
+    return asyncio.run(go())
+
+
+def test_run_pipeline_end_to_end_through_prefect(e2e):
+    cfg, out = e2e
     assert set(out) == {"store", "patches", "model", "report_html", "report_json"}
     store = DatasetStore(out["store"])
     assert len(store.complete_items()) == 5
     report = EvaluationReport.model_validate(json.loads(open(out["report_json"]).read()))
     methods = {r.method for r in report.results}
-    assert {"noisy", "gaussian", "nlmeans", "kpcn"} <= methods  # NFOR is opted into in the config
+    assert {"noisy", "gaussian", "nlmeans", "nfor", "kpcn"} <= methods
     assert any(m.startswith("oidn-") for m in methods)
     assert report.stability, "the stability suite runs by default"
+    assert sum(r.chosen for r in report.model_selection) == 1  # one scene, one chosen size
     assert {r.spp for r in report.results} == {2, 4, 8, 16}
     assert all(np.isfinite(r.relmse) for r in report.results)
     html = open(out["report_html"]).read()
     assert "<table" in html and "data:image/png;base64" in html
 
-    async def _runs():
-        async with get_client() as client:
-            return await client.read_flow_runs()
+    runs = _read("read_flow_runs")
+    names = {_read("read_flow", flow_id=r.flow_id).name for r in runs}
+    assert {"run-pipeline", "generate-dataset", "extract-patches", "train-model", "evaluate-model"} <= names
+    assert {r.state_type.value for r in runs} == {"COMPLETED"}
 
-    import asyncio
 
-    runs = asyncio.run(_runs())
-    names = {r.name for r in runs}
-    states = {r.state_type.value for r in runs}
-    assert len(runs) >= 5  # run-pipeline + four subflows
-    assert states == {"COMPLETED"}, names
+def test_evaluation_publishes_the_headline_as_artifacts(e2e):
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterKey
+
+    arts = _read("read_artifacts", artifact_filter=ArtifactFilter(key=ArtifactFilterKey(any_=[
+        "evaluation-headline", "evaluation-results"])))
+    by_key = {a.key: a for a in arts}
+    assert set(by_key) == {"evaluation-headline", "evaluation-results"}
+    assert "| spp |" in by_key["evaluation-headline"].data and "kpcn" in by_key["evaluation-headline"].data
+    rows = by_key["evaluation-results"].data
+    rows = json.loads(rows) if isinstance(rows, str) else rows
+    assert {r["method"] for r in rows} >= {"noisy", "kpcn"}
+
+
+def test_nightly_evaluation_appends_the_newest_model_to_the_history(e2e):
+    from pipeline.flows.evaluation import nightly_evaluation
+
+    cfg, out = e2e
+    first = nightly_evaluation(cfg, date="2026-12-14")
+    assert json.loads(open(first["report_json"]).read())["model"] == out["model"]
+    second = nightly_evaluation(cfg, date="2026-12-15")
+    assert first["history_index"] == second["history_index"]
+    history = History.model_validate_json(open(os.path.join(cfg.work_dir, "nightly", "history.json")).read())
+    assert [n.date for n in history.nights] == ["2026-12-14", "2026-12-15"]
+    assert all(n.summary for n in history.nights)
+    assert "2026-12-15" in open(second["history_index"]).read()
+
+
+def test_scheduled_training_uses_the_newest_complete_dataset(e2e):
+    from pipeline.flows.training import train_on_newest
+    from pipeline.train.checkpoint import load_denoiser
+
+    cfg, out = e2e
+    other = cfg.model_copy(update={"name": "scheduled"})
+    got = train_on_newest(other)
+    assert got["store"] == out["store"]
+    assert got["model"].startswith(os.path.join(cfg.work_dir, "scheduled", "model"))
+    assert load_denoiser(got["model"]).steps == cfg.training.steps
+
+
+def test_denoise_store_flow_writes_one_exr_per_item_and_spp_and_resumes(e2e, tmp_path):
+    from pipeline.export.exr import read_exr
+    from pipeline.flows.denoise import denoise_store
+
+    cfg, out = e2e
+    summary = json.loads(open(denoise_store(out["model"], out["store"], str(tmp_path))).read())
+    store = DatasetStore(out["store"])
+    assert len(summary["images"]) == len(store.complete_items("validation")) * 4
+    first = summary["images"][0]
+    img = read_exr(str(tmp_path / first["file"]))["color"]
+    assert img.shape == (32, 32, 3) and np.isfinite(img).all()
+    written = os.stat(tmp_path / first["file"]).st_mtime_ns
+    again = json.loads(open(denoise_store(out["model"], out["store"], str(tmp_path))).read())
+    assert "seconds" not in again["images"][0]  # kept, not recomputed
+    assert os.stat(tmp_path / first["file"]).st_mtime_ns == written
+
+
+def test_mcdp_evaluate_writes_a_report(e2e, tmp_path):
+    from services.cli import app
+
+    cfg, out = e2e
+    spec = tmp_path / "run.json"
+    cfg2 = cfg.model_copy(deep=True)
+    cfg2.evaluation.stability.enabled = False
+    cfg2.evaluation.methods = ["noisy", "kpcn"]
+    spec.write_text(cfg2.model_dump_json())
+    res = CliRunner().invoke(app, ["evaluate", str(spec), "--model", out["model"], "--store", out["store"],
+                                   "--out", str(tmp_path / "report")])
+    assert res.exit_code == 0, res.output
+    paths = json.loads(res.stdout.strip().splitlines()[-1])
+    report = EvaluationReport.model_validate_json(open(paths["report_json"]).read())
+    assert {r.method for r in report.results} == {"noisy", "kpcn"}
+    res = CliRunner().invoke(app, ["evaluate", str(spec), "--model", str(tmp_path / "missing.pt")])
+    assert res.exit_code == 2 and "--model" in res.output

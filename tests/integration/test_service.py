@@ -17,8 +17,8 @@ def _last_json(out: str) -> dict:
 
 def test_serve_registers_every_deployment(served):
     assert sorted(d.split("/")[1] for d in served.deployments) == sorted([
-        "generate-dataset", "render-references", "extract-patches", "train", "evaluate",
-        "nightly-evaluation", "full-pipeline"])
+        "generate-dataset", "render-references", "extract-patches", "train", "scheduled-training", "evaluate",
+        "nightly-evaluation", "denoise-store", "full-pipeline"])
 
 
 def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, tmp_path):

@@ -1,0 +1,24 @@
+"""Flow ``denoise-store``: a trained model applied to every complete item of a store (EXR out)."""
+from __future__ import annotations
+
+from prefect import flow, task
+
+from pipeline import progress
+from pipeline.export.denoised import denoise_store as denoise
+from pipeline.flows.scaling import gpu_slot
+
+
+@task(task_run_name="denoise-store")
+def denoise_task(model_path: str, store_path: str, out_dir: str, split: str | None, spps: list[int] | None,
+                 device: str) -> str:
+    with gpu_slot(device == "cuda"):
+        return denoise(model_path, store_path, out_dir, split=split, spps=spps, device=device,
+                       on_item=lambda done, total: progress.emit("denoise", done, total))
+
+
+@flow(name="denoise-store")
+def denoise_store(model_path: str, store_path: str, out_dir: str, split: str | None = "validation",
+                  spps: list[int] | None = None, device: str = "cpu") -> str:
+    """Denoise the store's complete items of ``split`` (None: all) at ``spps`` (default: every
+    total spp) with the checkpoint at ``model_path``; returns the summary JSON path."""
+    return denoise_task(model_path, store_path, out_dir, split, spps, device)
