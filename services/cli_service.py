@@ -10,7 +10,7 @@ from uuid import UUID
 import typer
 from rich.table import Table
 
-from services.console import err, fail, load_run_config
+from services.console import err, fail, load_run_config, load_spec
 from services.deployments import DEFAULT_DEPLOYMENT, DEPLOYMENTS, NIGHTLY_CRON, POOLS, TRAINING_CRON
 
 NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`) and "
@@ -96,7 +96,8 @@ def serve(
 
 
 def submit(
-    spec: Path = typer.Argument(..., help="run config (kind: run_config)"),
+    spec: Path = typer.Argument(..., help="run config (kind: run_config) or perturbation space "
+                                "(kind: perturbation_space: run with default settings, named after the file)"),
     deployment: str = typer.Option(DEFAULT_DEPLOYMENT, "--deployment", "-d",
                                    help=f"one of: {', '.join(DEPLOYMENTS)}"),
     param: list[str] = typer.Option([], "--param", "-p", help="KEY=VALUE: a flow parameter (store_path, "
@@ -104,15 +105,21 @@ def submit(
                                     "when it parses"),
     wait: bool = typer.Option(False, "--wait", help=f"follow the run to its end; {STATES_HELP}"),
 ) -> None:
-    """Submit a run config as a flow run of a deployment.
+    """Submit a run config (or a perturbation space, run with default settings) as a flow run of
+    a deployment.
 
     SPEC is validated here first (same errors as `mcdp validate`, exit 2); then a flow run is
     created on the server at PREFECT_API_URL and its id and UI URL are printed."""
     from schemas.io import SpecError
     from services.deployments import lookup
-    from services.submit import parameters
+    from schemas.run import RunConfig
+    from schemas.spec import PerturbationSpace
+    from services.submit import as_run_config, parameters
 
-    cfg = load_run_config(spec, "mcdp submit")
+    model = load_spec(spec)
+    if not isinstance(model, (RunConfig, PerturbationSpace)):
+        fail(f"{spec}: `mcdp submit` takes a run_config or a perturbation_space (got {model.kind})")
+    cfg = as_run_config(model, spec)
     try:
         dep = lookup(deployment)
     except KeyError as exc:

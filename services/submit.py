@@ -1,19 +1,31 @@
-"""`mcdp submit`: a run config plus ``--param k=v`` pairs -> validated flow-run parameters ->
-a flow run of a deployment on the server."""
+"""`mcdp submit`: a run config (or a bare perturbation space) plus ``--param k=v`` pairs ->
+validated flow-run parameters -> a flow run of a deployment on the server."""
 from __future__ import annotations
 
 import inspect
 import json
+import re
 import typing
+from pathlib import Path
 from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
 from schemas.io import SpecError, parse
-from schemas.run import RunConfig
+from schemas.run import DatasetConfig, RunConfig
+from schemas.spec import PerturbationSpace
 from services.deployments import DeploymentSpec
 
 CONFIG_PREFIX = "config."
+
+
+def as_run_config(model: RunConfig | PerturbationSpace, source: Path) -> RunConfig:
+    """A run config as is; a perturbation space as the run config with every default around it,
+    named after the file (``configs/perturbations/kitchen.yaml`` -> run ``kitchen``)."""
+    if isinstance(model, RunConfig):
+        return model
+    name = re.sub(r"[^A-Za-z0-9_.-]", "-", source.stem) or "run"
+    return RunConfig(name=name, dataset=DatasetConfig(space=model))
 
 
 def parse_pairs(pairs: list[str]) -> dict[str, str]:
@@ -48,7 +60,8 @@ def _typed(name: str, annotation: Any, raw: str) -> Any:
     """``raw`` as the parameter's type: the string itself when the type takes strings, else
     its JSON value."""
     adapter = TypeAdapter(annotation)
-    for value in dict.fromkeys([raw, _json_or_text(raw)]):
+    parsed = _json_or_text(raw)
+    for value in [raw] if parsed == raw else [raw, parsed]:
         try:
             adapter.validate_python(value)
             return value
@@ -73,7 +86,8 @@ def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, 
         takes = f"{', '.join(others)} and config.SECTION.FIELD" if others else "only config.SECTION.FIELD"
         raise SpecError(f"--param {', '.join(unknown)}: {deployment.name} takes {takes}")
     hints = typing.get_type_hints(flow.fn)
-    params = {"config": parse(doc, source, RunConfig).model_dump(mode="json")}
+    checked = parse(doc, source, RunConfig).model_dump(mode="json")
+    params = {"config": checked} if "config" in known else {}
     params.update({name: _typed(name, hints[name], raw) for name, raw in given.items()})
     return params
 
