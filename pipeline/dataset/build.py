@@ -13,7 +13,8 @@ from importlib import metadata
 
 from pipeline import progress
 from pipeline.perturb import render_seeds, sample_perturbation
-from pipeline.render.ladder import render_ladder, render_reference
+from pipeline.references import render_item_reference
+from pipeline.render.ladder import render_ladder
 from pipeline.render.variant import select_variant
 from pipeline.store import DatasetStore
 from schemas.run import DatasetConfig
@@ -88,8 +89,9 @@ def _scene_for(space: PerturbationSpace, cfg: DatasetConfig):
 
 
 def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> dict:
-    """Render item ``index`` (both halves over the ladder, and its reference) into the store.
-    A complete item is left as it is. Returns the item's summary attrs."""
+    """Render item ``index`` (both halves over the ladder, and its reference as
+    ``cfg.render.reference`` asks: path traced at a fixed or adaptive spp, or NFOR-style for
+    training items) into the store. A complete item is left as it is. Returns its attrs."""
     from pipeline.scenes import apply_perturbation
 
     store = DatasetStore(store_path)
@@ -103,7 +105,7 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
         scene, _ = _scene_for(space, cfg)
         apply_perturbation(scene, pert)
         result = render_ladder(scene, ladder, seed_ladder)
-        ref, ref_bad, ref_s = render_reference(scene, cfg.render.reference_spp, seed_ref)
+        ref = render_item_reference(scene, space, cfg.render, index, split, seed_ref)
     attrs = {
         "index": index,
         "split": split,
@@ -111,12 +113,12 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
         "perturbation": pert.model_dump(mode="json"),
         "ladder": ladder,
         "seeds": {"ladder": seed_ladder, "reference": seed_ref},
-        "reference": {"kind": "path_traced", "spp": cfg.render.reference_spp},
-        "nonfinite": {**result.nonfinite, **({"reference": ref_bad} if ref_bad else {})},
-        "timings_s": {"ladder": round(result.seconds, 4), "reference": round(ref_s, 4)},
+        "reference": ref.attrs,
+        "nonfinite": {**result.nonfinite, **({"reference": ref.nonfinite} if ref.nonfinite else {})},
+        "timings_s": {"ladder": round(result.seconds, 4), "reference": round(ref.seconds, 4)},
         "variant": select_variant(),
     }
-    store.write_item(index, result.halves, ref, attrs)
+    store.write_item(index, result.packed, ref.image, attrs)
     return attrs
 
 

@@ -73,8 +73,9 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
             ds_em, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), True, sample_em)
             sample_em &= ds_em.pdf != 0.0
             use_em = sample_em & smooth & active_next
-            wo = si.to_local(ds_em.d)
-            bsdf_val, bsdf_pdf = bsdf.eval_pdf(bsdf_ctx, si, wo, use_em)
+            # one BSDF call evaluates the emitter direction and samples the next one (as `path`)
+            bsdf_val, bsdf_pdf, bsdf_sample, bsdf_weight = bsdf.eval_pdf_sample(
+                bsdf_ctx, si, si.to_local(ds_em.d), sampler.next_1d(), sampler.next_2d(), active_next)
             mis_em = dr.select(ds_em.delta, 1.0, _mis_weight(ds_em.pdf, bsdf_pdf))
             Lr = dr.select(use_em, beta * mis_em * bsdf_val * em_weight, 0.0)
 
@@ -87,8 +88,6 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
                 normal = dr.select(si.is_valid(), si.sh_frame.n, 0.0)
                 dist = dr.select(si.is_valid(), si.t, 0.0)
 
-            bsdf_sample, bsdf_weight = bsdf.sample(bsdf_ctx, si, sampler.next_1d(),
-                                                   sampler.next_2d(), active_next)
             L = L + Le + Lr
             ray = si.spawn_ray(si.to_world(bsdf_sample.wo))
             eta *= bsdf_sample.eta

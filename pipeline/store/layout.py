@@ -1,14 +1,15 @@
 """Zarr v3 layout of a dataset store (documented in docs/dataset-format.md).
 
-    dataset.zarr/                 attrs: format, fingerprint, spec, render, variant, versions, ...
+    dataset.zarr/                 attrs: format, layout_version, fingerprint, spec, render, ...
       items/000017/               attrs: perturbation, split, seeds, timings, nonfinite, ladder,
                                          reference, status ("complete" is written last)
-        A/<buffer> (L, H, W, C)   float32; L ladder rungs; one shard per array
-        B/<buffer>
-        reference/color (H, W, 3) float32
+        A (L, H, W, 22)           float32 packed half: every buffer's channels, in
+                                  ``buffer_names()`` order (attrs: channels, buffers)
+        B (L, H, W, 22)
+        reference (H, W, 3)       float32
 
-Every item is its own group of arrays, each array a single shard: one writer owns an item
-whole, so concurrent workers never touch the same storage object. Readers only see items whose
+Every item is its own group of three arrays (the halves chunked per rung): one writer owns an
+item whole, so concurrent workers never touch the same storage object. Readers only see items whose
 ``status`` is ``complete``; re-writing an item first deletes whatever a dead writer left.
 """
 from __future__ import annotations
@@ -20,12 +21,23 @@ import numpy as np
 import zarr
 from zarr.codecs import BloscCodec
 
-from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
+from pipeline.store.item import (
+    FEATURE_CHANNELS,
+    PACKED_WIDTH,
+    Item,
+    buffer_slices,
+    pack_half,
+    packed_channels,
+    unpack_half,
+)
 
 FORMAT = "mcdp-dataset/1"
+#: 2: one packed (L, H, W, 22) array per half (1 had one array per buffer).
+LAYOUT_VERSION = 2
 COMPLETE = "complete"
-#: Measured on a 128x128 item (benchmarks in docs/dataset-format.md): lz4+shuffle compresses
-#: noisy float32 buffers 2.97x at 1.1x the time of no compression; zstd-3 gets 3.28x at 2x.
+#: Measured on a 128x128 item (docs/dataset-format.md): lz4+shuffle compresses the packed halves
+#: 1.6x (2.3x for one array per buffer) at about the write time of no compression; zstd-1 2.1x
+#: at 3x the encode time.
 _COMPRESSORS = (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
 
 
@@ -48,6 +60,9 @@ class DatasetStore:
             raise StoreError(f"no dataset store at {self.path!r}; run `mcdp run CONFIG` to create one") from None
         if self._root.attrs.get("format") != FORMAT:
             raise StoreError(f"{self.path!r} is not an mcdp dataset store (attrs.format != {FORMAT!r})")
+        if self._root.attrs.get("layout_version", 1) != LAYOUT_VERSION:
+            raise StoreError(f"{self.path!r} has item layout {self._root.attrs.get('layout_version', 1)}, "
+                             f"this code reads layout {LAYOUT_VERSION}; delete it and re-run the dataset")
 
     @classmethod
     def create(cls, path: str, attrs: dict[str, Any]) -> "DatasetStore":
@@ -61,7 +76,8 @@ class DatasetStore:
                     f"store {path!r} was made from a different spec/render settings "
                     f"(fingerprint {existing} != {attrs['fingerprint']}); use another path or delete it")
         except (FileNotFoundError, zarr.errors.GroupNotFoundError):
-            root = zarr.open_group(str(path), mode="w", attributes={"format": FORMAT, **attrs})
+            root = zarr.open_group(str(path), mode="w",
+                                   attributes={"format": FORMAT, "layout_version": LAYOUT_VERSION, **attrs})
             root.require_group("items")
         return cls(path)
 
@@ -95,24 +111,31 @@ class DatasetStore:
                 out.append(i)
         return out
 
-    def write_item(self, index: int, halves: dict[str, dict[str, np.ndarray]],
+    def write_item(self, index: int, halves: dict[str, dict[str, np.ndarray] | np.ndarray],
                    reference: np.ndarray | None, attrs: dict[str, Any]) -> None:
         """Write one item whole: arrays first, then attrs with ``status: complete``.
-        ``halves['A'|'B'][name]`` are (L, H, W, C) float32; ``reference`` (H, W, 3)."""
+        ``halves['A'|'B']`` is a buffer dict (name -> (L, H, W, C) float32) or that half
+        already packed, (L, H, W, 22) float32; ``reference`` (H, W, 3)."""
         group = zarr.open_group(self.path, path=_item_key(index), mode="w")  # drops leftovers
+        layout = {"channels": packed_channels(),
+                  "buffers": {n: [s.start, s.stop] for n, s in buffer_slices().items()}}
         for half, bufs in halves.items():
-            for name in buffer_names():
-                self._write_array(group, f"{half}/{name}", bufs[name])
+            packed = bufs if isinstance(bufs, np.ndarray) else pack_half(bufs)
+            if packed.shape[-1] != PACKED_WIDTH:
+                raise ValueError(f"half {half}: packed width {packed.shape[-1]} != {PACKED_WIDTH}")
+            self._write_array(group, half, packed, layout)
         if reference is not None:
-            self._write_array(group, "reference/color", reference)
-        group.attrs.update({**attrs, "status": COMPLETE})
+            self._write_array(group, "reference", reference, {"channels": ["color.R", "color.G", "color.B"]})
+        group.update_attributes({**attrs, "status": COMPLETE})  # one metadata write
 
     @staticmethod
-    def _write_array(group: zarr.Group, name: str, data: np.ndarray) -> None:
+    def _write_array(group: zarr.Group, name: str, data: np.ndarray, attrs: dict[str, Any]) -> None:
+        """One float32 array; a 4-D one is chunked per ladder rung (unsharded: zarr encodes
+        and writes the chunks concurrently, 1.5x faster than one shard on a 128x128 item)."""
         data = np.ascontiguousarray(data, dtype=np.float32)
         chunks = (1, *data.shape[1:]) if data.ndim == 4 else data.shape
-        group.create_array(name, data=data, chunks=chunks, shards=data.shape,
-                           compressors=_COMPRESSORS, overwrite=True)
+        group.create_array(name, data=data, chunks=chunks, compressors=_COMPRESSORS, attributes=attrs,
+                           overwrite=True)
 
     def read_item(self, index: int) -> Item:
         """Load a complete item into memory."""
@@ -120,9 +143,9 @@ class DatasetStore:
         if attrs is None or attrs.get("status") != COMPLETE:
             raise StoreError(f"item {index} of {self.path!r} is missing or incomplete; re-run the dataset")
         group = zarr.open_group(self.path, path=_item_key(index), mode="r")
-        halves = {h: {n: np.asarray(group[f"{h}/{n}"][...]) for n in buffer_names()} for h in ("A", "B")}
-        ref = np.asarray(group["reference/color"][...]) if "reference" in group else None
+        halves = {h: unpack_half(np.asarray(group[h][...])) for h in ("A", "B")}
+        ref = np.asarray(group["reference"][...]) if "reference" in group else None
         return Item(index=index, ladder=list(attrs["ladder"]), halves=halves, reference=ref, attrs=attrs)
 
 
-__all__ = ["COMPLETE", "FEATURE_CHANNELS", "FORMAT", "DatasetStore", "StoreError"]
+__all__ = ["COMPLETE", "FEATURE_CHANNELS", "FORMAT", "LAYOUT_VERSION", "DatasetStore", "StoreError"]

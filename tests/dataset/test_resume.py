@@ -10,7 +10,7 @@ import numpy as np
 import zarr
 
 from pipeline.dataset import build_dataset, missing_items
-from pipeline.store import DatasetStore, buffer_names
+from pipeline.store import DatasetStore
 from tests.conftest import REPO
 
 VOLATILE = {"timings_s"}
@@ -22,8 +22,7 @@ def _contents(path: str) -> dict:
     for i in store.complete_items():
         attrs = {k: v for k, v in store.item_attrs(i).items() if k not in VOLATILE}
         g = zarr.open_group(path, path=f"items/{i:06d}", mode="r")
-        arrays = {f"{h}/{n}": g[f"{h}/{n}"][...].tobytes() for h in "AB" for n in buffer_names()}
-        arrays["reference"] = g["reference/color"][...].tobytes()
+        arrays = {name: g[name][...].tobytes() for name in ("A", "B", "reference")}
         out[i] = (json.dumps(attrs, sort_keys=True), arrays)
     return out
 
@@ -56,9 +55,9 @@ def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_
 
 
 def test_nothing_is_rerendered_when_complete(tiny_run_config, tiny_store):
-    before = {i: np.asarray(zarr.open_group(tiny_store, path=f"items/{i:06d}")["A/color"][...]) for i in range(5)}
+    before = {i: np.asarray(zarr.open_group(tiny_store, path=f"items/{i:06d}")["A"][...]) for i in range(5)}
     t = time.perf_counter()
     build_dataset(tiny_store, tiny_run_config.dataset)
     assert time.perf_counter() - t < 5
     for i, arr in before.items():
-        assert np.array_equal(arr, zarr.open_group(tiny_store, path=f"items/{i:06d}")["A/color"][...])
+        assert np.array_equal(arr, zarr.open_group(tiny_store, path=f"items/{i:06d}")["A"][...])

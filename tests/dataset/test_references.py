@@ -1,0 +1,35 @@
+"""Items get the reference their render settings ask for: NFOR-style for training items,
+path traced (fixed or adaptive spp) for validation items, recorded in the item's attrs."""
+import numpy as np
+
+from pipeline.dataset import build_dataset
+from pipeline.store import DatasetStore
+from tests.conftest import tiny_config
+
+
+def _tiny(tmp_path, **reference):
+    cfg = tiny_config(tmp_path).dataset
+    cfg.train_count, cfg.validation_count = 1, 1
+    cfg.render.spp_ladder = [1, 2, 4]
+    cfg.render.reference = cfg.render.reference.model_copy(update=reference)
+    return cfg
+
+
+def test_nfor_style_references_for_training_items_path_traced_for_validation(tmp_path):
+    path = build_dataset(str(tmp_path / "nfor.zarr"), _tiny(tmp_path, kind="nfor"))
+    store = DatasetStore(path)
+    (train,), (val,) = store.complete_items("train"), store.complete_items("validation")
+    t, v = store.item_attrs(train)["reference"], store.item_attrs(val)["reference"]
+    assert t["kind"] == "nfor" and t["spp"] == 16 and t["half_spp"] == 8  # 2 x the top rung per half
+    assert v == {"kind": "path_traced", "spp": 256}
+    ref = store.read_item(train).reference
+    assert ref.shape == (32, 32, 3) and np.isfinite(ref).all() and ref.mean() > 0
+
+
+def test_adaptive_references_record_their_spp_and_estimate(tmp_path):
+    path = build_dataset(str(tmp_path / "adaptive.zarr"), _tiny(tmp_path, rel_mse_threshold=0.05, max_spp=512))
+    store = DatasetStore(path)
+    for i in store.complete_items():
+        ref = store.item_attrs(i)["reference"]
+        assert ref["kind"] == "path_traced" and 16 <= ref["spp"] <= 512
+        assert ref["converged"] == (ref["rel_mse_estimate"] <= 0.05)
