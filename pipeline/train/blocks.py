@@ -2,7 +2,8 @@
 
 Both map standardised features (N, C_in, H, W) to (N, out_channels, H, W) and state ``radius``
 (how many pixels away an output can read, an upper bound) and ``alignment`` (H and W must be
-multiples of it).
+multiples of it). Convs zero-pad (inside the conv, no padded copy); ReLUs and residual sums run in
+place on fresh conv outputs (autograd-safe: a conv's backward does not read its output).
 """
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import torch.nn.functional as F
 from torch import nn
 
 
-def conv(cin: int, cout: int, k: int = 3, padding_mode: str = "reflect") -> nn.Conv2d:
-    return nn.Conv2d(cin, cout, k, padding=k // 2, padding_mode=padding_mode)
+def conv(cin: int, cout: int, k: int = 3) -> nn.Conv2d:
+    """k x k conv, 'same' size with zero padding."""
+    return nn.Conv2d(cin, cout, k, padding=k // 2)
 
 
 class Block(nn.Module):
@@ -34,9 +36,12 @@ class Block(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = x
-        for i, c in enumerate(self.convs):
-            h = c(h) if i == len(self.convs) - 1 else torch.relu(c(h))
-        return torch.relu(x + h if self.residual else h)
+        for c in self.convs[:-1]:
+            h = torch.relu_(c(h))
+        h = self.convs[-1](h)
+        if self.residual:
+            h += x
+        return torch.relu_(h)
 
 
 class BlockStack(nn.Module):
@@ -54,7 +59,7 @@ class BlockStack(nn.Module):
         self.radius = 1 + repeats * blocks * Block.radius
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = torch.relu(self.head(x))
+        h = torch.relu_(self.head(x))
         for _ in range(self.repeats):
             for block in self.blocks:
                 h = block(h)
@@ -78,27 +83,24 @@ class UNet(nn.Module):
         def w(base: int) -> int:
             return max(1, round(base * channels / 32))
 
-        def c(a: int, b: int) -> nn.Conv2d:
-            return conv(a, b, padding_mode="zeros")
-
-        self.enc = nn.ModuleList([c(cin, w(32)), c(w(32), w(32)), c(w(32), w(48)), c(w(48), w(64)),
-                                  c(w(64), w(80)), c(w(80), w(96)), c(w(96), w(96))])
-        self.dec = nn.ModuleList([c(w(96) + w(64), w(112)), c(w(112), w(112)),
-                                  c(w(112) + w(48), w(96)), c(w(96), w(96)),
-                                  c(w(96) + w(32), w(64)), c(w(64), w(64)),
-                                  c(w(64) + cin, w(64)), c(w(64), w(32))])
+        self.enc = nn.ModuleList([conv(cin, w(32)), conv(w(32), w(32)), conv(w(32), w(48)), conv(w(48), w(64)),
+                                  conv(w(64), w(80)), conv(w(80), w(96)), conv(w(96), w(96))])
+        self.dec = nn.ModuleList([conv(w(96) + w(64), w(112)), conv(w(112), w(112)),
+                                  conv(w(112) + w(48), w(96)), conv(w(96), w(96)),
+                                  conv(w(96) + w(32), w(64)), conv(w(64), w(64)),
+                                  conv(w(64) + cin, w(64)), conv(w(64), w(32))])
         self.out_channels = w(32)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = torch.relu(self.enc[1](torch.relu(self.enc[0](x))))
+        h = torch.relu_(self.enc[1](torch.relu_(self.enc[0](x))))
         skips = [x]
         for conv_ in self.enc[2:5]:
             h = F.max_pool2d(h, 2)
             skips.append(h)
-            h = torch.relu(conv_(h))
+            h = torch.relu_(conv_(h))
         h = F.max_pool2d(h, 2)
-        h = torch.relu(self.enc[6](torch.relu(self.enc[5](h))))
+        h = torch.relu_(self.enc[6](torch.relu_(self.enc[5](h))))
         for level in range(4):
             h = torch.cat([F.interpolate(h, scale_factor=2.0, mode="nearest"), skips.pop()], dim=1)
-            h = torch.relu(self.dec[2 * level + 1](torch.relu(self.dec[2 * level](h))))
+            h = torch.relu_(self.dec[2 * level + 1](torch.relu_(self.dec[2 * level](h))))
         return h

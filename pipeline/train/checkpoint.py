@@ -23,8 +23,10 @@ from pipeline.train.preprocess import INPUT_BUFFERS, feature_layout, sanitize, t
 from pipeline.train.tiling import tiled
 from schemas.run import TrainingConfig
 
-CHECKPOINT_VERSION = 2
-#: Default tile core of ``Denoiser.denoise`` (pixels per side).
+#: 3: zero-padded convs (2 reflect-padded them: same weights, other outputs, so 2 is refused).
+CHECKPOINT_VERSION = 3
+#: Default tile core of ``Denoiser.denoise`` (pixels per side). Memory is bounded by the region
+#: (tile + 2 x margin)^2: about 1 KB per region pixel for the default network (~0.3 GB at 512).
 TILE = 512
 log = logging.getLogger(__name__)
 
@@ -56,7 +58,8 @@ def read_checkpoint(path: str) -> dict:
     """The checkpoint dict, after checking it is one this code can use."""
     ckpt = torch.load(path, map_location="cpu", weights_only=True)
     if ckpt.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')}, this code reads {CHECKPOINT_VERSION}")
+        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')}, this code reads {CHECKPOINT_VERSION} "
+                         "(the network changed; retrain)")
     cfg = TrainingConfig.model_validate(ckpt["config"])
     if ckpt["features"] != feature_layout(cfg.color_features):
         raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes "
@@ -96,10 +99,10 @@ class Denoiser:
         clean, bad = sanitize({k: buffers[k] for k in INPUT_BUFFERS})
         if bad:
             log.warning("denoise: replaced %d non-finite input values by 0", bad)
-        with torch.no_grad():
+        with torch.inference_mode():
             out = tiled(self.model, to_tensors(clean, INPUT_BUFFERS), tile, self.model.radius,
                         self.model.alignment, self.device)
-        return out[0].permute(1, 2, 0).numpy().astype(np.float32)
+        return out[0].permute(1, 2, 0).numpy().astype(np.float32, copy=False)
 
 
 def load_denoiser(path: str, device: str = "cpu") -> Denoiser:

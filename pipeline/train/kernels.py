@@ -30,8 +30,10 @@ def normalize_kernels(weights: torch.Tensor, mode: str) -> torch.Tensor:
 
 def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "reflect") -> torch.Tensor:
     """out[n, c, y, x] = sum_j kernels[n, j, y, x] * color[n, c, y + oy_j, x + ox_j], outside pixels
-    from ``padding`` ('reflect' or 'replicate'; reflect needs H and W > k // 2, else replicate is used)."""
-    n, c, h, w = color.shape
+    from ``padding`` ('reflect' or 'replicate'; reflect needs H and W > k // 2, else replicate is used).
+    Computed as k*k shifted multiply-adds into one (N, C, H, W) output (no (N, C k*k, H, W) unfold),
+    fastest with channels-first ``kernels`` (each tap reads one contiguous plane)."""
+    h, w = color.shape[-2:]
     k = math.isqrt(kernels.shape[1])
     if k * k != kernels.shape[1] or k % 2 == 0:
         raise ValueError(f"kernels have {kernels.shape[1]} channels; expected k*k for an odd k")
@@ -39,8 +41,11 @@ def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "re
     if padding == "reflect" and min(h, w) <= r:
         padding = "replicate"
     padded = F.pad(color, (r, r, r, r), mode=padding)
-    neighbours = F.unfold(padded, k).view(n, c, k * k, h, w)
-    return (neighbours * kernels.unsqueeze(1)).sum(dim=2)
+    out = padded[..., :h, :w] * kernels[:, :1]
+    for j in range(1, k * k):
+        dy, dx = divmod(j, k)
+        out.addcmul_(padded[..., dy:dy + h, dx:dx + w], kernels[:, j:j + 1])
+    return out
 
 
 class KernelFilter(nn.Module):

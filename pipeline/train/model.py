@@ -47,7 +47,11 @@ class ScaleNet(nn.Module):
         return features(b, self.color_features)
 
     def forward(self, b: Buffers) -> torch.Tensor:
-        return self.reconstruction(self.body(self.normalizer(self.features(b))), b["color"], b["albedo"])
+        """Normalisation and body run channels-last (N, H, W, C in memory: oneDNN's native conv
+        layout, about twice as fast as channels-first on CPUs); the reconstruction head returns
+        channels-first planes."""
+        x = self.features(b).contiguous(memory_format=torch.channels_last)
+        return self.reconstruction(self.body(self.normalizer(x)), b["color"], b["albedo"])
 
 
 class DenoisingNet(nn.Module):

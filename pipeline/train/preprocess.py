@@ -89,7 +89,9 @@ def _color(c: torch.Tensor, color_features: str) -> list[torch.Tensor]:
 
 
 def _relvar(var: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
-    return (var.clamp_min(0) / (mean * mean + REL_EPS)).mean(dim=1, keepdim=True)
+    """(N, 1, H, W) channel mean of var / (mean^2 + eps), negative variances as 0."""
+    rel = var.clamp_min(0).div_(mean.square().add_(REL_EPS))
+    return rel if rel.shape[1] == 1 else rel.mean(dim=1, keepdim=True)
 
 
 def features(b: Mapping[str, torch.Tensor], color_features: str = "log") -> torch.Tensor:
@@ -103,7 +105,7 @@ def features(b: Mapping[str, torch.Tensor], color_features: str = "log") -> torc
         *_color(b["color"], color_features),
         b["albedo"],
         b["normal"],
-        torch.tanh((depth - smooth) / (smooth.abs() + DEPTH_EPS)),
+        torch.tanh_((depth - smooth).div_(smooth.abs().add_(DEPTH_EPS))),
         b["visibility"],
         _relvar(b["color_var"], b["color"]),
         _relvar(b["albedo_var"], b["albedo"]),

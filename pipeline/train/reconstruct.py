@@ -21,6 +21,21 @@ from schemas.run import TrainingConfig
 ALBEDO_EPS = 1e-2
 
 
+class PointwiseConv(nn.Conv2d):
+    """1x1 conv whose output is channels-first (N, C_out, H, W) whatever the input's layout: one
+    matrix product (C_out, C_in) x (C_in, H W) per image. From the channels-last body this gives
+    the kernel planes ``apply_kernels`` reads without a transposing copy."""
+
+    def __init__(self, cin: int, cout: int):
+        super().__init__(cin, cout, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, _, h, w = x.shape
+        weight = self.weight.view(1, self.out_channels, self.in_channels).expand(n, -1, -1)
+        out = torch.baddbmm(self.bias.view(1, -1, 1), weight, x.flatten(2))
+        return out.view(n, self.out_channels, h, w)
+
+
 class Reconstruction(nn.Module):
     def __init__(self, cin: int, cfg: TrainingConfig):
         super().__init__()
@@ -33,7 +48,7 @@ class Reconstruction(nn.Module):
             self.filter = KernelFilter()
         else:
             self.splits, self.radius = [3] * factors, 0
-        self.head = nn.Conv2d(cin, sum(self.splits), 1)
+        self.head = PointwiseConv(cin, sum(self.splits))
         nn.init.zeros_(self.head.weight)
         nn.init.zeros_(self.head.bias)
         if self.mode == "kernel" and self.norm != "softmax":

@@ -5,6 +5,7 @@ from pipeline.train.blocks import Block, BlockStack
 from pipeline.train.cost import model_cost
 from pipeline.train.kernels import apply_kernels
 from pipeline.train.model import DenoisingNet
+from pipeline.train.reconstruct import PointwiseConv
 from schemas.run import TrainingConfig
 from tests.train.helpers import CONFIGS, random_buffers, randomize
 
@@ -100,3 +101,13 @@ def test_cost_of_the_default_model_by_hand():
     repeated = model_cost(cfg.model_copy(update={"repeats": 3}))
     assert repeated.params == params
     assert repeated.flops_per_mpx == pytest.approx((flops + 2 * 2 * 4 * c * 9 * c) * 1e6)
+
+
+def test_pointwise_conv_equals_a_1x1_conv_and_returns_channels_first():
+    torch.manual_seed(0)
+    pointwise = PointwiseConv(8, 5)
+    x = torch.randn(2, 8, 7, 9)
+    for layout in (torch.contiguous_format, torch.channels_last):
+        out = pointwise(x.contiguous(memory_format=layout))
+        assert out.is_contiguous()
+        torch.testing.assert_close(out, torch.nn.functional.conv2d(x, pointwise.weight, pointwise.bias))

@@ -86,7 +86,7 @@ def test_checkpoint_round_trip_is_exact(synthetic_store, tiny_cfg, held_out, tmp
 
 def test_load_rejects_foreign_checkpoints(trained, tmp_path):
     ckpt = torch.load(trained, weights_only=True)
-    for change, match in [({"version": 1}, "version"), ({"features": {"log_color": 3}}, "features")]:
+    for change, match in [({"version": 2}, "retrain"), ({"features": {"log_color": 3}}, "features")]:  # 2: reflect pads
         path = str(tmp_path / "bad.pt")
         torch.save({**ckpt, **change}, path)
         with pytest.raises(ValueError, match=match):
