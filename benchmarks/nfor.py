@@ -7,7 +7,8 @@ plain NL-means and NFOR, NFOR's wall seconds per megapixel (CPU, torch threads a
 process's peak RSS after NFOR ran.
 
     .venv/bin/python benchmarks/nfor.py [--quick]
-Last stdout line: {"rows": [{"spp", "noisy", "gaussian", "nlmeans", "nfor", "nfor_s_per_mpx"}, ...], ...}
+Last stdout line: {"rows": [{"spp", "noisy", "gaussian", "nlmeans", "nfor", "nfor_s_per_mpx"}, ...],
+                   "size", "reference_spp", "peak_rss_mb", "torch_threads"}
 """
 from __future__ import annotations
 
@@ -32,6 +33,8 @@ def main() -> None:
     args = ap.parse_args()
     size = args.size or (64 if args.quick else 128)
     ref_spp = args.reference_spp or (1024 if args.quick else 4096)
+
+    import torch
 
     from pipeline.dataset.build import _scene_for
     from pipeline.evaluate.metrics import relmse
@@ -69,7 +72,8 @@ def main() -> None:
               f"nlmeans {row['nlmeans']:.5f}  nfor {row['nfor']:.5f} ({row['noisy'] / row['nfor']:.1f}x)  "
               f"{row['nfor_s_per_mpx']:.1f} s/Mpx  fallbacks {out.stats['solver']['fallbacks']}", file=sys.stderr)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"rows": rows, "size": size, "reference_spp": ref_spp, "peak_rss_mb": round(peak_mb, 1)}))
+    print(json.dumps({"rows": rows, "size": size, "reference_spp": ref_spp, "peak_rss_mb": round(peak_mb, 1),
+                      "torch_threads": torch.get_num_threads()}))
 
 
 if __name__ == "__main__":

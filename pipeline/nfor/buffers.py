@@ -18,42 +18,46 @@ DEPTH_CHANNEL = sum(FEATURE_CHANNELS[f] for f in FEATURES[:FEATURES.index("depth
 class HalfPair:
     """``color``/``color_var`` (2, 3, H, W) and ``features``/``features_var`` (2, D, H, W),
     float32, linear; variances are of each half's per-pixel mean. ``depth_scale``: the depth
-    (scene units) that was mapped to 1."""
+    (scene units) that was mapped to 1; ``nonfinite``: NaN/Inf input values that were zeroed."""
 
     color: torch.Tensor
     color_var: torch.Tensor
     features: torch.Tensor
     features_var: torch.Tensor
     depth_scale: float
+    nonfinite: int = 0
 
     def swapped(self) -> "HalfPair":
         """Rows exchanged: each half sees the other's buffers (the cross-filtering partner)."""
         return HalfPair(self.color.flip(0), self.color_var.flip(0), self.features.flip(0),
-                        self.features_var.flip(0), self.depth_scale)
+                        self.features_var.flip(0), self.depth_scale, self.nonfinite)
 
 
 def _stack(a: dict[str, np.ndarray], b: dict[str, np.ndarray], names: list[str],
-           device: torch.device) -> torch.Tensor:
-    """(2, sum of channels, H, W) float32 from (H, W, C) arrays of both halves."""
+           device: torch.device) -> tuple[torch.Tensor, int]:
+    """(2, sum of channels, H, W) float32 from (H, W, C) arrays of both halves, NaN/Inf zeroed,
+    and how many were."""
     rows = [np.concatenate([np.asarray(h[n], dtype=np.float32) for n in names], axis=-1) for h in (a, b)]
-    return torch.from_numpy(np.stack(rows)).permute(0, 3, 1, 2).contiguous().to(device)
+    x = torch.from_numpy(np.stack(rows)).permute(0, 3, 1, 2).contiguous().to(device)
+    bad = int((~torch.isfinite(x)).sum())
+    return (torch.nan_to_num_(x, nan=0.0, posinf=0.0, neginf=0.0) if bad else x), bad
 
 
 def to_pair(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], device: torch.device) -> HalfPair:
-    """``Item.half`` dicts -> a ``HalfPair``. Depth is divided by its maximum over both halves
-    (so it lies in [0, 1], like the other features; 1 when the image is empty) and its variance
-    by the square of that."""
+    """``Item.half`` dicts -> a ``HalfPair``. NaN/Inf values are zeroed and counted. Depth is
+    divided by its maximum over both halves (so it lies in [0, 1], like the other features; 1
+    when the image is empty) and its variance by the square of that."""
     for h, name in ((half_a, "A"), (half_b, "B")):
         missing = [n for f in ("color",) + FEATURES for n in (f, f + "_var") if n not in h]
         if missing:
             raise KeyError(f"half {name} lacks buffers {missing}; pass Item.half(...) dicts")
     if half_a["color"].shape != half_b["color"].shape:
         raise ValueError(f"halves differ in shape: {half_a['color'].shape} vs {half_b['color'].shape}")
-    depth_max = float(max(np.max(half_a["depth"]), np.max(half_b["depth"])))
-    scale = depth_max if np.isfinite(depth_max) and depth_max > 0 else 1.0
-    features = _stack(half_a, half_b, list(FEATURES), device)
-    features_var = _stack(half_a, half_b, [f + "_var" for f in FEATURES], device)
+    (color, bad_c), (color_var, bad_cv) = (_stack(half_a, half_b, [n], device) for n in ("color", "color_var"))
+    features, bad_f = _stack(half_a, half_b, list(FEATURES), device)
+    features_var, bad_fv = _stack(half_a, half_b, [f + "_var" for f in FEATURES], device)
+    depth_max = float(features[:, DEPTH_CHANNEL].max())
+    scale = depth_max if depth_max > 0 else 1.0
     features[:, DEPTH_CHANNEL] /= scale
     features_var[:, DEPTH_CHANNEL] /= scale * scale
-    return HalfPair(_stack(half_a, half_b, ["color"], device), _stack(half_a, half_b, ["color_var"], device),
-                    features, features_var, scale)
+    return HalfPair(color, color_var, features, features_var, scale, bad_c + bad_cv + bad_f + bad_fv)

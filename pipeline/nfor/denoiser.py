@@ -19,7 +19,8 @@ from pipeline.nfor.solve import SolveStats
 class NforResult:
     """``color``: (H, W, 3) float32 linear HDR, the final estimate; ``color_a``/``color_b``: the
     first pass's filtered halves (H, W, 3). ``stats``: ``solver`` counts (``windows``,
-    ``constant_columns``, ``fallbacks``), ``selection_mean`` (mean weight of the second
+    ``constant_columns``, ``fallbacks``), ``nonfinite_inputs`` (NaN/Inf input values zeroed),
+    ``selection_mean`` (mean weight of the second
     bandwidth), ``depth_scale`` (scene units mapped to 1), ``seconds`` per step, ``device``."""
 
     color: np.ndarray
@@ -72,5 +73,6 @@ def nfor(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], params: N
         solver += s
         lap("second_pass")
     stats = {"solver": vars(solver), "selection_mean": float(selection.mean()), "depth_scale": pair.depth_scale,
+             "nonfinite_inputs": pair.nonfinite,
              "seconds": seconds, "device": str(dev)}
     return NforResult(_image(final[0]), _image(first[0]), _image(first[1]), stats)

@@ -1,6 +1,11 @@
 """Collaborative first-order regression (NFOR §5.2): per pixel, a weighted least-squares fit of
 the colour over its (2R + 1)^2 window on [1, dx, dy, f - f(centre)], reconstructed at every
-window pixel and averaged with the same weights over all the windows covering a pixel."""
+window pixel and averaged with the same weights over all the windows covering a pixel.
+
+A block of output pixels gets its NL-means weights at once; its windows are then regressed a few
+pixel rows at a time, so that those rows' design matrices (built from strided views of the
+padded block, K = (2R + 1)^2 rows of [1, dx, dy, f(q) - f(p), colour(q)] each) stay in cache.
+All bandwidths share one design and go through each batched product together."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -8,41 +13,107 @@ from collections.abc import Sequence
 import torch
 import torch.nn.functional as tf
 
-from pipeline.nfor.nlmeans import nlmeans_weights
+from pipeline.nfor.nlmeans import weight_chunks
 from pipeline.nfor.solve import SolveStats, solve_normal_equations
-from pipeline.nfor.tiles import pad, replicate_pad, tiles, window_size
+from pipeline.nfor.tiles import pad, replicate_pad, tiles, window_view
+
+#: Pixel rows per batch of windows are chosen so that a batch's design holds about this many floats.
+BATCH_FLOATS = 1 << 20
 
 
-def _window_index(n: int, h: int, w: int, window_radius: int, device: torch.device) -> torch.Tensor:
-    """(N h w, K) row indices into N stacked, flattened (h + 2R) x (w + 2R) blocks: every block
-    pixel's window, offsets in ``tiles.window_size`` order."""
-    r, stride = window_radius, w + 2 * window_radius
-    ys, xs = torch.meshgrid(torch.arange(h, device=device), torch.arange(w, device=device), indexing="ij")
-    centre = ((ys + r) * stride + xs + r).reshape(1, -1, 1) + \
-        torch.arange(n, device=device).reshape(-1, 1, 1) * (h + 2 * r) * stride
-    dy, dx = torch.meshgrid(torch.arange(-r, r + 1, device=device), torch.arange(-r, r + 1, device=device),
-                            indexing="ij")
-    return (centre + (dy * stride + dx).reshape(1, 1, -1)).reshape(n * h * w, -1)
+def _block_weights(guide: torch.Tensor, var: torch.Tensor, valid: torch.Tensor, window_radius: int,
+                   patch_radius: int, bandwidths: Sequence[float]) -> torch.Tensor:
+    """Joint NL-means weights of a block (inputs as in ``nlmeans.nlmeans_weights``) for every
+    bandwidth, pixel-major: (N, h, w, B, S, S), S = 2R + 1, element [n, y, x, i, a, b] weighing
+    offset (a - R, b - R) of pixel (y, x) at bandwidth i."""
+    n, _, hp, wp = guide.shape
+    halo = window_radius + patch_radius
+    side = 2 * window_radius + 1
+    out = torch.empty(n, hp - 2 * halo, wp - 2 * halo, len(bandwidths), side, side, dtype=guide.dtype,
+                      device=guide.device)
+    for a0, a1, chunk in weight_chunks(guide, var, valid, window_radius, patch_radius, bandwidths, joint=True):
+        for i, part in enumerate(chunk):  # (N, 1, rows, S, h, w)
+            out[:, :, :, i, a0:a1] = part[:, 0].permute(0, 3, 4, 1, 2)
+    return out
 
 
-def _design(features: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-    """Design matrices (N h w, K, D + 3) of a block, rows [1, dx, dy, f(q) - f(p)], from the
-    block's features with their window halo (N, D, h + 2R, w + 2R)."""
-    n, _, h, w = features.shape
-    ys, xs = torch.meshgrid(torch.arange(h, dtype=features.dtype, device=features.device),
-                            torch.arange(w, dtype=features.dtype, device=features.device), indexing="ij")
-    coords = torch.stack([torch.ones_like(xs), xs, ys]).expand(n, 3, h, w)
-    rows = torch.cat([coords, features], dim=1).permute(0, 2, 3, 1).reshape(n * h * w, -1)
-    centre = torch.index_select(rows, 0, index[:, index.shape[1] // 2])
-    centre[:, 0] = 0.0  # the intercept column stays 1
-    design = torch.index_select(rows, 0, index.flatten()).view(*index.shape, rows.shape[1])
-    return design.sub_(centre.unsqueeze(1))
+def _design_buffer(n: int, rows: int, w: int, window_radius: int, columns: int, like: torch.Tensor) -> torch.Tensor:
+    """Transposed designs of a batch of windows, (N, rows, w, columns, S, S): column j of window
+    (y, x) at offset (a - R, b - R) is [..., j, a, b]. Columns 0, 1, 2 (1, dx, dy: the same for
+    every window) are filled in; the rest is written per batch."""
+    r = window_radius
+    side = 2 * r + 1
+    z = torch.empty(n, rows, w, columns, side, side, dtype=like.dtype, device=like.device)
+    offsets = torch.arange(-r, r + 1, dtype=like.dtype, device=like.device)
+    z[:, :, :, 0] = 1.0
+    z[:, :, :, 1] = offsets  # dx varies along the last window axis
+    z[:, :, :, 2] = offsets[:, None]
+    return z
 
 
-def _rows(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-    """Block values (N, C, h + 2R, w + 2R) at every window pixel: (N h w, K, C)."""
-    flat = x.permute(0, 2, 3, 1).reshape(-1, x.shape[1])
-    return torch.index_select(flat, 0, index.flatten()).view(*index.shape, x.shape[1])
+def _fit_batch(z: torch.Tensor, weights: torch.Tensor, d: int, ridge: float) -> tuple[torch.Tensor, SolveStats]:
+    """Weighted least squares of a batch of L windows of K pixels: ``z`` (L, d + c, K) the
+    transposed designs (d regressors, then the c targets), ``weights`` (L, B, K) one row per
+    bandwidth. Returns, per window and bandwidth, its weighted reconstruction at every window
+    pixel and the weights themselves, (L, B, c + 1, K), and the solver's counts."""
+    big_l, cols, big_k = z.shape
+    b = weights.shape[1]
+    left = torch.mul(z[:, None, :d], weights[:, :, None]).view(big_l, b * d, big_k)  # (W X)^T per bandwidth
+    normal = (left @ z.transpose(1, 2)).view(big_l * b, d, cols)  # [X^T W X | X^T W Y]
+    beta, stats = solve_normal_equations(normal[..., :d], normal[..., d:], ridge)
+    # [beta | e_0]^T (W X)^T: the reconstruction times w, and w itself (column 0 of X is 1)
+    pick = torch.zeros(big_l * b, d, 1, dtype=beta.dtype, device=beta.device)
+    pick[:, 0] = 1.0
+    out = torch.cat([beta, pick], dim=2).transpose(1, 2) @ left.view(big_l * b, d, big_k)
+    return out.view(big_l, b, cols - d + 1, big_k), stats
+
+
+def _scatter_buffer(n: int, nb: int, c1: int, rows: int, w: int, side: int, like: torch.Tensor) -> torch.Tensor:
+    """Zeros (N, B, C + 1, S, rows, S, w + S - 1) for ``_scatter``; it writes only positions that
+    it writes again every time, so one buffer serves every batch of a block."""
+    return torch.zeros(n, nb, c1, side, rows, side, w + side - 1, dtype=like.dtype, device=like.device)
+
+
+def _scatter(acc: torch.Tensor, fitted: torch.Tensor, buffer: torch.Tensor) -> None:
+    """Adds every window's weighted reconstruction and weights ``fitted`` (N, rows, w, B, C + 1,
+    S, S) to ``acc`` (B, N, C + 1, rows + S - 1, w + S - 1) at the window pixels (a fold).
+
+    Window (y, x)'s value at offset (a, b) goes to ``buffer`` [..., a, y, b, x + b] through a
+    sheared view, so summing over b adds up each row's contributions; a fold along the rows
+    (kernel S x 1) then adds those at y + a."""
+    n, rows, w, nb, c1, side, _ = fitted.shape
+    buffer = buffer[:, :, :, :, :rows]
+    st = buffer.stride()
+    sheared = buffer.as_strided((n, nb, c1, side, rows, side, w), st[:5] + (st[5] + 1, 1), buffer.storage_offset())
+    sheared.copy_(fitted.permute(0, 3, 4, 5, 1, 6, 2))
+    per_row = buffer.sum(dim=5).view(n * nb, c1 * side, rows * (w + side - 1))  # (N B, (C + 1) S, rows (w + S - 1))
+    out = tf.fold(per_row, acc.shape[-2:], (side, 1)).view(n, nb, c1, *acc.shape[-2:])
+    acc += out.transpose(0, 1)
+
+
+def _regress_block(acc: torch.Tensor, values: torch.Tensor, centre: torch.Tensor, weights: torch.Tensor,
+                   ridge: float) -> SolveStats:
+    """Regresses every window of a block, a few pixel rows at a time, and adds the results to
+    ``acc`` (B, N, C + 1, h + 2R, w + 2R). ``values``: (N, h, w, D + C, S, S) view, the features
+    and colour of every window pixel; ``centre``: (N, h, w, D + C, 1, 1), the window centre's
+    features and zeros; ``weights``: (N, h, w, B, S, S)."""
+    n, h, w, channels, side, _ = values.shape
+    nb, c1 = weights.shape[3], acc.shape[2]
+    big_k, cols = side * side, channels + 3  # design and targets: [1, dx, dy, features, colour]
+    rows = max(1, min(h, BATCH_FLOATS // (n * w * big_k * cols)))
+    z = _design_buffer(n, rows, w, side // 2, cols, values)
+    scatter_buffer = _scatter_buffer(n, nb, c1, rows, w, side, values)
+    stats = SolveStats()
+    for y0 in range(0, h, rows):
+        y1 = min(h, y0 + rows)
+        zb = z[:, :y1 - y0]
+        torch.sub(values[:, y0:y1], centre[:, y0:y1], out=zb[:, :, :, 3:])  # f(q) - f(p), colour(q)
+        batch = n * (y1 - y0) * w
+        fitted, s = _fit_batch(zb.reshape(batch, cols, big_k), weights[:, y0:y1].reshape(batch, nb, big_k),
+                               cols - c1 + 1, ridge)
+        stats += s
+        _scatter(acc[..., y0:y1 + side - 1, :], fitted.view(n, y1 - y0, w, nb, c1, side, side), scatter_buffer)
+    return stats
 
 
 def collaborative_regression(image: torch.Tensor, guide: torch.Tensor, guide_var: torch.Tensor,
@@ -57,27 +128,19 @@ def collaborative_regression(image: torch.Tensor, guide: torch.Tensor, guide_var
     r = window_radius
     halo = r + patch_radius
     n, c, height, width = image.shape
-    side, big_k = 2 * r + 1, window_size(r)
     g, v = replicate_pad(guide, halo), replicate_pad(guide_var, halo)
     m = pad(torch.ones_like(guide[:1, :1]), halo)
-    x, feats = pad(image, r), pad(features, r)
-    shape = (n, c + 1, height + 2 * r, width + 2 * r)
-    accs = [torch.zeros(shape, dtype=image.dtype, device=image.device) for _ in bandwidths]
+    # [features, colour] at every window pixel (zero outside the image, where every weight is 0),
+    # less the window centre's features: the colour is not centred
+    values = window_view(pad(torch.cat([features, image], dim=1), r), r).permute(0, 4, 5, 1, 2, 3)
+    centre = torch.cat([features, torch.zeros_like(image)], dim=1).permute(0, 2, 3, 1)[..., None, None]
+    acc = torch.zeros(len(bandwidths), n, c + 1, height + 2 * r, width + 2 * r, dtype=image.dtype,
+                      device=image.device)
     stats = SolveStats()
     for y0, y1, x0, x1 in tiles(height, width, tile):
-        h, w = y1 - y0, x1 - x0
         region = (..., slice(y0, y1 + 2 * halo), slice(x0, x1 + 2 * halo))
-        window = (..., slice(y0, y1 + 2 * r), slice(x0, x1 + 2 * r))
-        index = _window_index(n, h, w, r, image.device)  # (N L, K)
-        design, target = _design(feats[window], index), _rows(x[window], index)
-        all_weights = nlmeans_weights(g[region], v[region], m[region], r, patch_radius, bandwidths, joint=True)
-        for acc, weights in zip(accs, all_weights):
-            wts = weights.reshape(n, big_k, h * w).transpose(1, 2).reshape(n * h * w, big_k, 1)
-            weighted_t = (design * wts).transpose(1, 2)
-            beta, s = solve_normal_equations(weighted_t @ design, weighted_t @ target, ridge)
-            stats += s
-            fitted = torch.cat([design @ beta, torch.ones_like(wts)], dim=2).mul_(wts)  # [w X beta, w]
-            cols = fitted.view(n, h * w, big_k, c + 1).permute(0, 3, 2, 1).reshape(n, (c + 1) * big_k, h * w)
-            acc[window] += tf.fold(cols, (h + 2 * r, w + 2 * r), side)
+        weights = _block_weights(g[region], v[region], m[region], r, patch_radius, bandwidths)
+        stats += _regress_block(acc[..., y0:y1 + 2 * r, x0:x1 + 2 * r], values[:, y0:y1, x0:x1],
+                                centre[:, y0:y1, x0:x1], weights, ridge)
     core = (..., slice(r, r + height), slice(r, r + width))
-    return [acc[core][:, :c] / acc[core][:, c:] for acc in accs], stats
+    return [a[core][:, :c] / a[core][:, c:] for a in acc], stats

@@ -39,17 +39,18 @@ def solve_normal_equations(a: torch.Tensor, b: torch.Tensor, ridge: float) -> tu
     a64, b64 = a.double(), b.double()
     diag = a64.diagonal(dim1=-2, dim2=-1)
     active = diag > CONSTANT_COLUMN_TOL * diag[:, :1]
-    inv_scale = torch.where(active, diag.clamp(min=1e-300).rsqrt(), torch.zeros_like(diag))
-    scaled = inv_scale[:, :, None] * a64 * inv_scale[:, None, :]
-    ridged = torch.full_like(diag, ridge)
-    ridged[:, 0] = 0.0  # the intercept is not shrunk: a constant colour stays exact
-    scaled = scaled + torch.diag_embed(torch.where(active, ridged, 1.0))
-    rhs = inv_scale[:, :, None] * b64
+    inv_scale = torch.where(active, diag.rsqrt(), 0.0)  # diag >= 0: a sum of squares
+    scaled = a64 * (inv_scale[:, :, None] * inv_scale[:, None, :])
+    ridges = torch.full((a.shape[-1],), ridge, dtype=a64.dtype, device=a64.device)
+    ridges[0] = 0.0  # the intercept is not shrunk: a constant colour stays exact
+    scaled.diagonal(dim1=-2, dim2=-1).copy_(active * ridges + 1.0)  # unit diagonal + ridge; dropped: 1
+    rhs = b64 * inv_scale[:, :, None]
     chol, info = torch.linalg.cholesky_ex(scaled)
     z = torch.cholesky_solve(rhs, chol)
-    failed = info != 0
-    n_failed = int(failed.sum())
+    n_failed = int(torch.count_nonzero(info))
     if n_failed:
+        failed = info != 0
         z[failed] = torch.linalg.pinv(scaled[failed], hermitian=True) @ rhs[failed]
-    stats = SolveStats(windows=a.shape[0], constant_columns=int((~active).any(dim=1).sum()), fallbacks=n_failed)
-    return (inv_scale[:, :, None] * z).to(b.dtype), stats
+    stats = SolveStats(windows=a.shape[0], constant_columns=a.shape[0] - int(active.all(dim=1).sum()),
+                       fallbacks=n_failed)
+    return (z * inv_scale[:, :, None]).to(b.dtype), stats

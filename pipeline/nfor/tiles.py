@@ -1,5 +1,5 @@
 """Tiling and windows: blocks of output pixels, padded inputs, and every pixel's window of
-neighbours."""
+neighbours as a strided view (no copy)."""
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -20,19 +20,23 @@ def pad(x: torch.Tensor, halo: int) -> torch.Tensor:
     return tf.pad(x, (halo, halo, halo, halo))
 
 
-def window_size(window_radius: int) -> int:
-    """Number of offsets K in a (2R + 1)^2 window; offset (dy, dx) has index
-    (dy + R) (2R + 1) + (dx + R), so the centre is K // 2."""
-    return (2 * window_radius + 1) ** 2
-
-
-def neighbours(x: torch.Tensor, window_radius: int) -> torch.Tensor:
-    """(N, C, h + 2R, w + 2R) -> (N, C, K, h, w): x at every window offset of every pixel."""
-    n, c, hp, wp = x.shape
-    side = 2 * window_radius + 1
-    return tf.unfold(x, side).view(n, c, side * side, hp - side + 1, wp - side + 1)
-
-
 def replicate_pad(x: torch.Tensor, halo: int) -> torch.Tensor:
     """(N, C, H, W) -> (N, C, H + 2 halo, W + 2 halo), edge pixels repeated outside the image."""
     return tf.pad(x, (halo, halo, halo, halo), mode="replicate")
+
+
+def window_view(x: torch.Tensor, window_radius: int) -> torch.Tensor:
+    """(..., h + 2R, w + 2R) -> a view (..., S, S, h, w), S = 2R + 1: element [..., a, b, y, x] is
+    x[..., y + a, x + b], the pixel at offset (a - R, b - R) of pixel (y, x)."""
+    side = 2 * window_radius + 1
+    h, w = x.shape[-2] - side + 1, x.shape[-1] - side + 1
+    return x.unfold(-2, h, 1).unfold(-2, w, 1)
+
+
+def box_sum(x: torch.Tensor, radius: int) -> torch.Tensor:
+    """Sums over (2r + 1)^2 boxes, no padding: (..., h + 2r, w + 2r) -> (..., h, w); each sum is
+    taken directly over its 2r + 1 terms per axis (no running sums: no cancellation)."""
+    if radius == 0:
+        return x
+    n = 2 * radius + 1
+    return x.unfold(-2, n, 1).sum(-1).unfold(-1, n, 1).sum(-1)

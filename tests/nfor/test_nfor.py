@@ -75,3 +75,17 @@ def test_nfor_on_a_real_rendered_item(tiny_store):
         out = nfor(item.half("A", low), item.half("B", low), device="cpu")
         assert np.isfinite(out.color).all() and out.stats["solver"]["fallbacks"] == 0
         assert rel_mse(out.color, item.reference) < 0.5 * rel_mse(item.buffers(2 * low)["color"], item.reference)
+
+
+def test_non_finite_inputs_are_zeroed_counted_and_give_finite_output():
+    a, b, truth = step_edge(24, sigma=0.1, seed=2)
+    a, b = ({k: np.array(v, dtype=np.float32) for k, v in h.items()} for h in (a, b))  # own, writable
+    a["color"][2, 3] = np.nan
+    b["color_var"][5, 5] = np.inf
+    a["depth"][7, 7] = -np.inf
+    b["normal"][1, 1] = np.nan
+    out = nfor(a, b, PARAMS, device="cpu")
+    assert out.stats["nonfinite_inputs"] == 3 + 3 + 1 + 3  # every channel of each bad pixel
+    assert np.isfinite(out.color).all() and np.isfinite(out.color_a).all()
+    noisy = 0.5 * (a["color"] + b["color"])
+    assert rel_mse(out.color, truth) < rel_mse(np.nan_to_num(noisy), truth)

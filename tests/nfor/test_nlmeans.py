@@ -3,7 +3,9 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.nfor.nlmeans import DISTANCE_CLAMP, EPSILON, MIN_CENTER_WEIGHT, nlmeans_filter, nlmeans_weights
+import pipeline.nfor.nlmeans as nlmeans
+from pipeline.nfor.nlmeans import (DISTANCE_CLAMP, DISTANCE_CUTOFF, EPSILON, MIN_CENTER_WEIGHT, nlmeans_filter,
+                                   nlmeans_weights)
 from pipeline.nfor.params import NlMeansParams
 from pipeline.nfor.tiles import pad, replicate_pad
 
@@ -24,8 +26,9 @@ def _loop_weights(g: np.ndarray, v: np.ndarray, r: int, f: int, k: float) -> np.
                         qy, qx = np.clip(y + dy + uy, 0, h - 1), np.clip(x + dx + ux, 0, w - 1)
                         vp, vq = v[:, py, px], v[:, qy, qx]
                         num = (g[:, py, px] - g[:, qy, qx]) ** 2 - (vp + np.minimum(vp, vq))
-                        d += np.minimum(num / (k * k * (vp + vq + EPSILON)), DISTANCE_CLAMP)
-                wgt = np.exp(-np.maximum(d / (2 * f + 1) ** 2, 0.0))
+                        d += np.minimum(num / (vp + vq + EPSILON), DISTANCE_CLAMP)
+                mean = d / ((2 * f + 1) ** 2 * k * k)
+                wgt = np.where(mean > DISTANCE_CUTOFF, 0.0, np.exp(-np.maximum(mean, 0.0)))
                 out[j, :, y, x] = np.maximum(wgt, MIN_CENTER_WEIGHT) if dy == dx == 0 else wgt
     return out
 
@@ -87,3 +90,31 @@ def test_filter_does_not_depend_on_the_tile_size(joint):
     np.testing.assert_allclose(nlmeans_filter(img, guide, var, p, 5, joint),
                                nlmeans_filter(img, guide, var, p, 64, joint),
                                rtol=1e-5, atol=1e-6)
+
+
+def test_far_patches_weigh_exactly_zero_and_no_weight_is_denormal():
+    g = np.zeros((1, 12, 12))
+    g[:, :, 6:] = 1.0  # an edge of 1 against a variance of 1e-4: distances of ~5000
+    v = np.full((1, 12, 12), 1e-4)
+    v[:, 3:5] = 0.02  # and some rows where the distance is moderate
+    for k in (0.5, 1.0):
+        (w,) = _weights(g, v, 3, 1, (k,))
+        expect = _loop_weights(g, v, 3, 1, k)
+        np.testing.assert_allclose(w[0].numpy(), expect, rtol=2e-4, atol=1e-6)
+        assert w[0, 3 * 7 + 4, 0, 6, 5] == 0.0  # q = p + (0, 1) lies across the edge, inside the image
+        assert float(w[w != 0].min()) >= np.exp(-DISTANCE_CUTOFF - 1)
+
+
+@pytest.mark.parametrize("joint", [False, True])
+def test_chunks_of_window_offsets_and_channels_do_not_change_the_result(joint, monkeypatch):
+    rng = np.random.default_rng(4)
+    g, v = rng.random((4, 11, 9)), rng.random((4, 11, 9)) * 0.05
+    img = torch.from_numpy(rng.random((1, 8, 11, 9))).float()
+    guide, var = torch.from_numpy(g)[None].float(), torch.from_numpy(v)[None].float()
+    p = NlMeansParams(2, 3, 0.7)
+    whole = _weights(g, v, 3, 2, (0.5, 1.0), joint), nlmeans_filter(img, guide, var, p, 64, joint)
+    monkeypatch.setattr(nlmeans, "CHUNK_FLOATS", 1)  # one row of offsets and one channel at a time
+    chunked = _weights(g, v, 3, 2, (0.5, 1.0), joint), nlmeans_filter(img, guide, var, p, 64, joint)
+    for a, b in zip(whole[0], chunked[0]):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    torch.testing.assert_close(whole[1], chunked[1], rtol=1e-6, atol=1e-7)

@@ -1,7 +1,9 @@
 """Collaborative regression: exact on affine signals, equal to a per-pixel loop, tile independent."""
 import numpy as np
+import pytest
 import torch
 
+import pipeline.nfor.regression as regression
 from pipeline.nfor.nlmeans import nlmeans_weights
 from pipeline.nfor.regression import collaborative_regression
 from pipeline.nfor.tiles import pad, replicate_pad
@@ -54,3 +56,18 @@ def test_bandwidths_share_one_call_and_tiles_do_not_change_the_result():
     for k, expect in zip((0.5, 1.0), together):
         (alone,), _ = collaborative_regression(image, guide, var, feats, 3, 4, (k,), 1e-4, 6)
         torch.testing.assert_close(alone, expect, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("rows", [1, 4])
+def test_batches_of_pixel_rows_do_not_change_the_result(rows, monkeypatch):
+    rng = np.random.default_rng(3)
+    t = lambda a: torch.from_numpy(a).float()  # noqa: E731
+    image, guide, var, feats = t(rng.random((2, 3, 11, 9))), t(rng.random((2, 3, 11, 9))), \
+        t(rng.random((2, 3, 11, 9)) * 0.02), t(rng.random((2, 2, 11, 9)))  # N = 2 halves, D = 2
+    whole, s_whole = collaborative_regression(image, guide, var, feats, 2, 3, (0.5, 1.0), 1e-4, 64)
+    # a batch of `rows` pixel rows: N w K (d + C) floats each; 11 rows = 4 + 4 + 3
+    monkeypatch.setattr(regression, "BATCH_FLOATS", rows * 2 * 9 * 49 * 8)
+    batched, s_batched = collaborative_regression(image, guide, var, feats, 2, 3, (0.5, 1.0), 1e-4, 64)
+    for a, b in zip(whole, batched):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    assert s_whole == s_batched and s_whole.windows == 2 * 2 * 11 * 9
