@@ -20,7 +20,7 @@ training:
   kernel_size: 5
   blocks: 2
   channels: 32
-  steps: 600
+  steps: 2000
   time_budget_s: 180
   batch_size: 16
   learning_rate: 0.001
