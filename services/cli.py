@@ -132,19 +132,13 @@ def export(store: Path = typer.Argument(..., help="dataset store"),
     print(json.dumps({"files": files}))
 
 
-#: Modules that add commands through ``register(app)``; one not (yet) present is skipped.
+#: Modules that add their commands through ``register(app)``.
 COMMAND_MODULES = ("services.cli_service", "services.cli_references", "services.cli_denoise", "services.cli_scene")
 
 
 def _register_commands() -> None:
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
-        module.register(app)
+        importlib.import_module(name).register(app)
 
 
 _register_commands()
