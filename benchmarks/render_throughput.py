@@ -3,9 +3,10 @@
 Ours: `render_item` as the generate-dataset flow runs it (a pool of 2 task threads, renders
 serialised by the per-process render lock, store writes overlapping the next render): both half
 buffers over the spp ladder, all features with their variances, written to a zarr store.
-Baseline: one `mi.render` per item of the same total spp with `path`, same scene, resolution,
-max depth and variant, converted to numpy. References are excluded from both (reference_spp is
-the minimum). Rounds alternate ours/baseline; medians are reported. Samples = camera samples.
+Baseline: one `mi.render` per item of the halves' total spp with `path`, same scene, resolution,
+max depth and variant, converted to numpy. Ours also traces each item's path-traced reference at
+the minimum reference_spp (2), and those camera samples count in ours. Rounds alternate
+ours/baseline; medians are reported. Samples = camera samples traced.
 
     .venv/bin/python benchmarks/render_throughput.py [--quick]
 Last stdout line: {"ratio", "ours_msamples_s", "baseline_msamples_s", "variant", ...}
@@ -47,7 +48,8 @@ def main() -> None:
     items, rounds = (4, 3) if args.quick else (8, 5)
     cfg.train_count, cfg.validation_count = items * (rounds + 1), 1
     spp_total = 2 * cfg.render.spp_ladder[-1]
-    samples = items * spp_total * args.size * args.size
+    base_samples = items * spp_total * args.size * args.size
+    ours_samples = items * (spp_total + cfg.render.reference_spp) * args.size * args.size
 
     base_scene = build_scene(load_scene(cfg.space.scene), args.size, args.size,
                              {"type": "path", "max_depth": cfg.render.max_depth})
@@ -75,9 +77,10 @@ def main() -> None:
         for r in range(rounds):
             base_t.append(baseline_round())
             ours_t.append(ours_round(r))
-    ours = samples / statistics.median(ours_t) / 1e6
-    base = samples / statistics.median(base_t) / 1e6
-    print(f"variant {variant}, {args.size}x{args.size}, {spp_total} spp/item (halves {cfg.render.spp_ladder}), "
+    ours = ours_samples / statistics.median(ours_t) / 1e6
+    base = base_samples / statistics.median(base_t) / 1e6
+    print(f"variant {variant}, {args.size}x{args.size}, {spp_total} spp/item (halves {cfg.render.spp_ladder}) "
+          f"+ {cfg.render.reference_spp} reference spp (ours), "
           f"{items} items x {rounds} rounds", file=sys.stderr)
     print(f"ours     {ours:.3f} Msamples/s  (median round {statistics.median(ours_t):.3f} s)", file=sys.stderr)
     print(f"baseline {base:.3f} Msamples/s  (median round {statistics.median(base_t):.3f} s)", file=sys.stderr)

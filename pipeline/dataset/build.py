@@ -13,7 +13,7 @@ from importlib import metadata
 
 from pipeline import progress
 from pipeline.perturb import render_seeds, sample_perturbation
-from pipeline.references import render_item_reference
+from pipeline.references.item import inline_reference_spp, render_item_reference
 from pipeline.render.ladder import render_ladder
 from pipeline.render.variant import select_variant
 from pipeline.store import DatasetStore
@@ -104,8 +104,10 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
     with RENDER_LOCK:
         scene, _ = _scene_for(space, cfg)
         apply_perturbation(scene, pert)
-        result = render_ladder(scene, ladder, seed_ladder)
-        ref = render_item_reference(scene, space, cfg.render, index, split, seed_ref)
+        inline_spp = inline_reference_spp(cfg.render, split)
+        result = render_ladder(scene, ladder, seed_ladder, inline_spp)
+        inline = (result.reference, result.nonfinite.pop("reference", 0)) if inline_spp else None
+        ref = render_item_reference(scene, space, cfg.render, index, split, seed_ref, inline)
     attrs = {
         "index": index,
         "split": split,

@@ -1,18 +1,33 @@
 """The reference of one dataset item, as ``RenderSettings.reference`` asks for it."""
 from __future__ import annotations
 
+import numpy as np
+
 from pipeline.references.nfor_style import nfor_reference
 from pipeline.references.probe import probe_item
 from pipeline.references.result import ItemReference
-from pipeline.render.ladder import render_reference
+from pipeline.render.ladder import fits_one_launch, render_reference
 from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
 
+def inline_reference_spp(render: RenderSettings, split: str) -> int:
+    """spp of the item's reference when the ladder launch should trace it too (a fixed-spp
+    path-traced reference that fits that one launch: its own launch would cost a kernel trace
+    and launch more), else 0."""
+    settings = render.reference
+    if (split == "train" and settings.kind == "nfor") or settings.rel_mse_threshold is not None:
+        return 0
+    fits = fits_one_launch(render.width, render.height, list(render.spp_ladder), render.reference_spp)
+    return render.reference_spp if fits else 0
+
+
 def render_item_reference(scene, space: PerturbationSpace, render: RenderSettings, index: int, split: str,
-                          seed: int) -> ItemReference:
+                          seed: int, inline: tuple[np.ndarray, int] | None = None) -> ItemReference:
     """Item ``index``'s reference. ``scene``: its full-resolution scene, perturbation applied;
     ``seed``: the item's reference seed. Call with ``pipeline.dataset.build.RENDER_LOCK`` held.
+    ``inline``: (image (H, W, 3) float32, non-finite count) of the reference the ladder launch
+    traced at ``inline_reference_spp`` spp (then only recorded here: ``seed`` is unused).
 
     Training items with ``render.reference.kind == 'nfor'``: ``nfor_reference`` at the top rung.
     Otherwise path traced at ``render.reference_spp``, or, with ``rel_mse_threshold`` set, at the
@@ -21,6 +36,8 @@ def render_item_reference(scene, space: PerturbationSpace, render: RenderSetting
     if split == "train" and settings.kind == "nfor":
         return nfor_reference(scene, render.spp_ladder[-1], seed)
     attrs: dict = {"kind": "path_traced", "spp": render.reference_spp}
+    if inline is not None:
+        return ItemReference(inline[0], {**attrs, "seed": "ladder"}, inline[1], 0.0)
     probe_s = 0.0
     if settings.rel_mse_threshold is not None:
         plan = probe_item(space, render, index, split, settings.rel_mse_threshold, settings.max_spp,

@@ -47,7 +47,7 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
         eta = mi.Float(1.0)
         depth = mi.UInt32(0)
         active = mi.Bool(active)
-        si_prev = dr.zeros(mi.SurfaceInteraction3f)
+        si_prev = dr.zeros(mi.Interaction3f)  # only what emitter pdfs need (t, time, wavelengths, p, n)
         bsdf_pdf_prev = mi.Float(1.0)
         bsdf_delta_prev = mi.Bool(True)
         albedo = mi.Color3f(0.0)
@@ -92,7 +92,7 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
             ray = si.spawn_ray(si.to_world(bsdf_sample.wo))
             eta *= bsdf_sample.eta
             beta *= bsdf_weight
-            si_prev = si
+            si_prev = mi.Interaction3f(si.t, si.time, si.wavelengths, si.p, si.n)
             bsdf_pdf_prev = bsdf_sample.pdf
             bsdf_delta_prev = mi.has_flag(bsdf_sample.sampled_type, mi.BSDFFlags.Delta)
 

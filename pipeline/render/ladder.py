@@ -1,9 +1,10 @@
 """Rendering both half buffers over an spp ladder, and the reference, in few kernel launches.
 
 One launch traces, for a tile of rows, 2 x (top rung) independent samples per pixel: the first
-half go to buffer A, the second to B. Every rung of both halves comes from per-half running
-sums over the per-sample values (one more, small kernel), so the whole ladder costs what one
-render of the same total spp costs. Per-sample values come straight from the feature integrator (box filter semantics: a
+half go to buffer A, the second to B; a small path-traced reference can ride along in the same
+launch (``reference_spp`` more samples per pixel, after the halves'). Every rung of both halves
+comes from per-half running sums over the per-sample values (one more, small kernel), so the
+whole ladder costs what one render of the same total spp costs. Per-sample values come straight from the feature integrator (box filter semantics: a
 sample counts for the pixel it was taken in). Rung s of a half is the mean of s samples and the
 variance of that mean is (E[x^2] - E[x]^2) / (s - 1); at s = 1 a single half cannot estimate it,
 so the halves' difference is used: var = (A - B)^2 / 2 (unbiased for one sample). The moments
@@ -29,10 +30,13 @@ N_CHANNELS = sum(FEATURE_CHANNELS.values())  # 11: colour RGB then the 8 feature
 class LadderResult:
     """``packed[h]`` (L, H, W, ``PACKED_WIDTH``) float32 for h in 'A', 'B' (channel order of
     ``pipeline.store.item.packed_channels``); ``nonfinite`` counts the non-finite values that
-    were found (and zeroed) per buffer name; ``seconds`` wall time."""
+    were found (and zeroed) per buffer name (and ``reference``); ``reference`` (H, W, 3) float32
+    mean colour of the ``reference_spp`` extra samples per pixel, None without them; ``seconds``
+    wall time."""
 
     packed: dict[str, np.ndarray]
     nonfinite: dict[str, int] = field(default_factory=dict)
+    reference: np.ndarray | None = None
     seconds: float = 0.0
 
     @property
@@ -88,10 +92,16 @@ def _rung_end(rung, ladder: list[int]):
     return end
 
 
-def _packed_ladder(values: list, pixels: int, top: int, ladder: list[int]) -> np.ndarray:
+def fits_one_launch(width: int, height: int, ladder: list[int], reference_spp: int) -> bool:
+    """Whether both halves and a ``reference_spp`` reference fit one launch at width x height."""
+    return width * height * (2 * ladder[-1] + reference_spp) <= MAX_SAMPLES_PER_CALL
+
+
+def _packed_ladder(values: list, pixels: int, stride: int, top: int, ladder: list[int]) -> np.ndarray:
     """Means and variances of the mean of both halves at every rung, from per-sample
-    ``values`` (11 arrays of pixels x 2 x ``top`` entries: each pixel's first ``top`` samples
-    are half A, the next ``top`` half B): (2, L, pixels, ``PACKED_WIDTH``) float32.
+    ``values`` (11 arrays of pixels x ``stride`` entries: each pixel's first ``top`` samples
+    are half A, the next ``top`` half B, any further ones are not read):
+    (2, L, pixels, ``PACKED_WIDTH``) float32.
 
     One kernel: a thread per (pixel, half) walks the half's samples in order, accumulating
     the moments of x - x0, and writes the packed channels of each rung as it reaches it."""
@@ -103,11 +113,11 @@ def _packed_ladder(values: list, pixels: int, top: int, ladder: list[int]) -> np
     mean_slot, var_slot = _slots(""), _slots("_var")
     t = dr.arange(mi.UInt32, 2 * pixels)  # thread t: pixel t // 2, half t % 2
     p, half = t // 2, t % 2
-    first = t * top  # the half's first sample
+    first = p * stride + half * top  # the half's first sample
     x0 = [dr.gather(mi.Float, v, first) for v in values]
     if ladder[0] == 1:  # one sample per half: the variance comes from the halves' difference
-        other = [dr.gather(mi.Float, v, (t ^ 1) * top) for v in values]
-    out = dr.zeros(mi.Float, 2 * n_rungs * pixels * PACKED_WIDTH)
+        other = [dr.gather(mi.Float, v, p * stride + (1 - half) * top) for v in values]
+    out = dr.empty(mi.Float, 2 * n_rungs * pixels * PACKED_WIDTH)  # every entry is scattered once
 
     def body(k, rung, s1, s2):
         for c, v in enumerate(values):
@@ -134,6 +144,18 @@ def _packed_ladder(values: list, pixels: int, top: int, ladder: list[int]) -> np
     return out.numpy().reshape(2, n_rungs, pixels, PACKED_WIDTH)
 
 
+def _reference_sums(color: list, pixels: int, stride: int, offset: int, spp: int) -> np.ndarray:
+    """Per-pixel sums of ``spp`` colour samples starting at sample ``offset`` of each pixel's
+    ``stride`` (``color``: 3 evaluated arrays of pixels x ``stride`` entries): (pixels, 3) float64."""
+    import drjit as dr
+    import mitsuba as mi
+
+    i = dr.arange(mi.UInt32, pixels * spp)
+    at = (i // spp) * stride + offset + i % spp
+    sums = [dr.block_reduce(dr.ReduceOp.Add, dr.gather(mi.Float, v, at), spp, mode="evaluated") for v in color]
+    return np.stack([s.numpy() for s in sums], axis=-1).astype(np.float64)
+
+
 def _zero_nonfinite(packed: np.ndarray, counts: dict[str, int]) -> None:
     """Zero NaN/Inf entries of ``packed`` (..., ``PACKED_WIDTH``) in place, adding how many
     each buffer had to ``counts``."""
@@ -147,20 +169,37 @@ def _zero_nonfinite(packed: np.ndarray, counts: dict[str, int]) -> None:
     packed[bad] = 0.0
 
 
-def render_ladder(scene, ladder: list[int], seed: int) -> LadderResult:
+def render_ladder(scene, ladder: list[int], seed: int, reference_spp: int = 0) -> LadderResult:
     """Halves A and B at every rung of ``ladder`` (per-half spp, increasing), from
-    2 x ladder[-1] independent samples per pixel seeded by ``seed``."""
+    2 x ladder[-1] independent samples per pixel seeded by ``seed``; with ``reference_spp`` > 0
+    also a path-traced reference from that many more samples per pixel of the same launches
+    (independent of the halves': other sampler lanes), in ``LadderResult.reference``. A launch
+    holds at least one row of width x (2 x top + ``reference_spp``) samples: keep that small
+    (``fits_one_launch``); large references go through ``render_reference``."""
     t0 = time.perf_counter()
     width, height = scene.sensors()[0].film().crop_size()
     top = ladder[-1]
-    tiles = _tiles(height, width, 2 * top)
-    parts = [_packed_ladder(_trace(scene, y0, y1, 2 * top, seed + 7919 * tile), (y1 - y0) * width, top, ladder)
-             for tile, (y0, y1) in enumerate(tiles)]
+    stride = 2 * top + reference_spp
+    tiles = _tiles(height, width, stride)
+    parts, ref_parts = [], []
+    for tile, (y0, y1) in enumerate(tiles):
+        pixels = (y1 - y0) * width
+        values = _trace(scene, y0, y1, stride, seed + 7919 * tile)
+        parts.append(_packed_ladder(values, pixels, stride, top, ladder))
+        if reference_spp:
+            ref_parts.append(_reference_sums(values[:3], pixels, stride, 2 * top, reference_spp))
     full = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
     full = full.reshape(2, len(ladder), height, width, PACKED_WIDTH)
     nonfinite: dict[str, int] = {}
     _zero_nonfinite(full, nonfinite)
-    return LadderResult(packed={"A": full[0], "B": full[1]}, nonfinite=nonfinite,
+    reference = None
+    if reference_spp:
+        reference = (np.concatenate(ref_parts).reshape(height, width, 3) / reference_spp).astype(np.float32)
+        bad = ~np.isfinite(reference)
+        if bad.any():
+            nonfinite["reference"] = int(bad.sum())
+            reference[bad] = 0.0
+    return LadderResult(packed={"A": full[0], "B": full[1]}, nonfinite=nonfinite, reference=reference,
                         seconds=time.perf_counter() - t0)
 
 

@@ -35,10 +35,12 @@ FORMAT = "mcdp-dataset/1"
 #: 2: one packed (L, H, W, 22) array per half (1 had one array per buffer).
 LAYOUT_VERSION = 2
 COMPLETE = "complete"
-#: Measured on a 128x128 item (docs/dataset-format.md): lz4+shuffle compresses the packed halves
-#: 1.6x (2.3x for one array per buffer) at about the write time of no compression; zstd-1 2.1x
-#: at 3x the encode time.
-_COMPRESSORS = (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
+#: Measured on a 128x128 item (docs/dataset-format.md): lz4 without shuffle compresses the packed
+#: halves 1.84x (byte shuffle: 1.61x, and 15% more encode CPU); zstd-1 2.3x at twice the CPU.
+_COMPRESSORS = (BloscCodec(cname="lz4", clevel=5, shuffle="noshuffle"),)
+#: Chunks are written even when they hold only the fill value: skips zarr's scan of every chunk
+#: for that (about a third of a half's write time); a reader sees the same values either way.
+_ARRAY_CONFIG = {"write_empty_chunks": True}
 
 
 class StoreError(RuntimeError):
@@ -135,7 +137,7 @@ class DatasetStore:
         data = np.ascontiguousarray(data, dtype=np.float32)
         chunks = (1, *data.shape[1:]) if data.ndim == 4 else data.shape
         group.create_array(name, data=data, chunks=chunks, compressors=_COMPRESSORS, attributes=attrs,
-                           overwrite=True)
+                           overwrite=True, config=_ARRAY_CONFIG)
 
     def read_item(self, index: int) -> Item:
         """Load a complete item into memory."""

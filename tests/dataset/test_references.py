@@ -21,7 +21,7 @@ def test_nfor_style_references_for_training_items_path_traced_for_validation(tmp
     (train,), (val,) = store.complete_items("train"), store.complete_items("validation")
     t, v = store.item_attrs(train)["reference"], store.item_attrs(val)["reference"]
     assert t["kind"] == "nfor" and t["spp"] == 16 and t["half_spp"] == 8  # 2 x the top rung per half
-    assert v == {"kind": "path_traced", "spp": 256}
+    assert v == {"kind": "path_traced", "spp": 256, "seed": "ladder"}  # traced in the ladder launch
     ref = store.read_item(train).reference
     assert ref.shape == (32, 32, 3) and np.isfinite(ref).all() and ref.mean() > 0
 

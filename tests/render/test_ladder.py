@@ -72,3 +72,16 @@ def test_rendering_is_deterministic_per_seed(scene):
             assert np.array_equal(v, r2.halves[h][k]), k
     r3 = render_ladder(scene, [1, 2], 9)
     assert not np.array_equal(r1.halves["A"]["color"][0], r3.halves["A"]["color"][0])
+
+
+def test_reference_traced_in_the_ladder_launch(scene):
+    """A reference riding in the ladder's launch: deterministic, and the same image (in the mean)
+    as one from its own launch."""
+    r1 = render_ladder(scene, [1, 2], 5, reference_spp=256)
+    r2 = render_ladder(scene, [1, 2], 5, reference_spp=256)
+    assert r1.reference.shape == (24, 24, 3) and r1.reference.dtype == np.float32
+    assert np.array_equal(r1.reference, r2.reference)
+    assert all(np.array_equal(r1.packed[h], r2.packed[h]) for h in "AB")
+    alone, _, _ = render_reference(scene, 256, 6)
+    assert abs(r1.reference.mean() - alone.mean()) / alone.mean() < 0.03
+    assert render_ladder(scene, [1, 2], 5).reference is None
