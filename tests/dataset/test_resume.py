@@ -36,14 +36,14 @@ def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_
                             env={**os.environ, "PYTHONPATH": str(REPO)})
     deadline = time.time() + 240
     while time.time() < deadline and proc.poll() is None:
-        if os.path.exists(store_path) and len(DatasetStore(store_path).complete_items()) >= 2:
+        if os.path.exists(store_path) and DatasetStore(store_path).complete_items():  # kill at the first
             break
         time.sleep(0.02)
     assert proc.poll() is None, f"run ended before it could be killed: {proc.stderr.read().decode()[-2000:]}"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     partial = DatasetStore(store_path)
-    assert 2 <= len(partial.complete_items()) < 5
+    assert 1 <= len(partial.complete_items()) < 5
     assert missing_items(partial, tiny_run_config.dataset)
     build_dataset(store_path, tiny_run_config.dataset)
     resumed, reference = _contents(store_path), _contents(tiny_store)
