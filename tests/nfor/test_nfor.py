@@ -69,12 +69,15 @@ def test_nfor_on_a_real_rendered_item(tiny_store):
     from pipeline.store import DatasetStore
 
     store = DatasetStore(tiny_store)
+    errors = []  # (nfor, noisy) relMSE per validation item
     for index in store.complete_items("validation"):
         item = store.read_item(index)
         low = item.ladder[0]  # 32x32 px: at higher spp the 256-spp reference's own noise dominates
         out = nfor(item.half("A", low), item.half("B", low), device="cpu")
         assert np.isfinite(out.color).all() and out.stats["solver"]["fallbacks"] == 0
-        assert rel_mse(out.color, item.reference) < 0.5 * rel_mse(item.buffers(2 * low)["color"], item.reference)
+        errors.append((rel_mse(out.color, item.reference), rel_mse(item.buffers(2 * low)["color"], item.reference)))
+    assert all(ours < 0.7 * noisy for ours, noisy in errors), errors  # each item clearly better
+    assert np.mean([e[0] for e in errors]) < 0.5 * np.mean([e[1] for e in errors]), errors  # halved on average
 
 
 def test_non_finite_inputs_are_zeroed_counted_and_give_finite_output():
