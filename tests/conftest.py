@@ -15,6 +15,22 @@ os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
 os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def scene_cache(tmp_path_factory) -> str:
+    """Built-in scenes are authored into a temporary cache (never the user's); the Mitsuba
+    variant is chosen once."""
+    from pipeline.render.variant import select_variant
+
+    old = os.environ.get("MCDP_SCENE_CACHE")
+    os.environ["MCDP_SCENE_CACHE"] = str(tmp_path_factory.mktemp("scene_cache"))
+    select_variant()
+    yield os.environ["MCDP_SCENE_CACHE"]
+    if old is None:
+        os.environ.pop("MCDP_SCENE_CACHE")
+    else:
+        os.environ["MCDP_SCENE_CACHE"] = old
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "pipeline_data: uses the real rendered `tiny_store`")
 

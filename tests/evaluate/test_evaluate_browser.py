@@ -1,32 +1,15 @@
 """The report in headless Chromium (Debian's chromium + chromium-driver through selenium): every
 image decodes, the console stays clean; a screenshot is kept under test-artifacts/."""
-import shutil
-
 import pytest
 
-from tests.conftest import REPO
-
-ARTIFACTS = REPO / "test-artifacts"
-BROWSER, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
-
-pytestmark = pytest.mark.skipif(
-    BROWSER is None or DRIVER is None,
-    reason="Debian chromium and chromium-driver are not installed (scripts/bootstrap.sh installs them as root)")
+from tests.browser import ARTIFACTS, chromium
 
 _IMAGES = "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.alt])"
 
 
 @pytest.fixture(scope="module")
 def browser():
-    from selenium import webdriver
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = BROWSER
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--window-size=1400,1000"):
-        opts.add_argument(arg)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=DRIVER))
+    driver = chromium(console_logs=True)
     yield driver
     driver.quit()
 

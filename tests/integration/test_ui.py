@@ -1,34 +1,18 @@
 """The Prefect UI in headless Chromium (system chromium + chromedriver): start a run of a served
 deployment from its page and watch it complete; the screenshot goes to test-artifacts/."""
-import shutil
-import tempfile
-
 import pytest
 
 from pipeline.store import DatasetStore
-from tests.conftest import REPO
+from tests.browser import ARTIFACTS, chromium
 
-ARTIFACTS = REPO / "test-artifacts"
 DEPLOYMENT = "render-references"
 
 
 @pytest.fixture
 def browser():
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if not (chromium and driver):
-        pytest.skip("chromium/chromedriver not installed (make bootstrap installs Debian's chromium-driver)")
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = chromium
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                f"--user-data-dir={tempfile.mkdtemp(prefix='mcdp-chromium-')}", "--window-size=1400,900"):
-        opts.add_argument(arg)
-    b = webdriver.Chrome(service=Service(driver), options=opts)
-    yield b
-    b.quit()
+    driver = chromium(window="1400,900")
+    yield driver
+    driver.quit()
 
 
 def test_ui_runs_a_deployment_to_completed(served, browser):

@@ -2,27 +2,11 @@
 the centre and a ceiling RectLight, built once per session."""
 from __future__ import annotations
 
-import os
-
 import pytest
 from pxr import Gf, UsdLux
 
-from pipeline.render.variant import select_variant
 
 ROOM_HALF, ROOM_HEIGHT = 2.0, 3.0
-
-
-@pytest.fixture(scope="session", autouse=True)
-def scene_cache(tmp_path_factory):
-    """Author built-in scenes into a temporary cache (never the user's)."""
-    old = os.environ.get("MCDP_SCENE_CACHE")
-    os.environ["MCDP_SCENE_CACHE"] = str(tmp_path_factory.mktemp("scene_cache"))
-    select_variant()
-    yield
-    if old is None:
-        os.environ.pop("MCDP_SCENE_CACHE")
-    else:
-        os.environ["MCDP_SCENE_CACHE"] = old
 
 
 @pytest.fixture(scope="session")

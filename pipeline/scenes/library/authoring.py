@@ -175,6 +175,17 @@ def box(stage: Usd.Stage, path: str, center, size, mat: UsdShade.Material,
     return m
 
 
+def closed_room(stage: Usd.Stage, half_x: float, half_z: float, height: float, floor: UsdShade.Material,
+                walls: UsdShade.Material, ceiling: UsdShade.Material) -> None:
+    """/World/Room: an inward-facing box on y = 0, x in [-half_x, half_x], z in [-half_z, half_z]
+    (stage units), as three meshes Floor, Walls, Ceiling with their own materials."""
+    xform(stage, "/World/Room")
+    center, size = (0.0, height / 2, 0.0), (2 * half_x, height, 2 * half_z)
+    for name, mat, faces in (("Floor", floor, ("-y",)), ("Walls", walls, ("-x", "+x", "-z", "+z")),
+                             ("Ceiling", ceiling, ("+y",))):
+        box(stage, f"/World/Room/{name}", center, size, mat, inward=True, faces=faces)
+
+
 def xform(stage: Usd.Stage, path: str, translate=(0.0, 0.0, 0.0), rotate_y: float = 0.0,
           rotate_z: float = 0.0) -> UsdGeom.Xform:
     xf = UsdGeom.Xform.Define(stage, path)

@@ -36,15 +36,6 @@ def _looks(stage, directory: Path) -> dict:
     }
 
 
-def _room(stage, looks: dict) -> None:
-    a.xform(stage, "/World/Room")
-    center, size = (0.0, HEIGHT / 2, 0.0), (2 * HALF_X, HEIGHT, 2 * HALF_Z)
-    a.box(stage, "/World/Room/Floor", center, size, looks["floor_tiles"], inward=True, faces=("-y",))
-    a.box(stage, "/World/Room/Walls", center, size, looks["wall_tiles"], inward=True,
-          faces=("-x", "+x", "-z", "+z"))
-    a.box(stage, "/World/Room/Ceiling", center, size, looks["ceiling"], inward=True, faces=("+y",))
-
-
 def _fixtures(stage, looks: dict) -> None:
     a.xform(stage, "/World/Bathtub", (-0.7, 0.0, -0.93))
     a.box(stage, "/World/Bathtub/Shell", (0.0, 0.28, 0.0), (1.6, 0.56, 0.72), looks["porcelain"])
@@ -83,7 +74,7 @@ def author_bathroom(directory: str | Path) -> Path:
     """Write the bathroom into ``directory`` (scene.usda and textures/); deterministic."""
     stage = a.new_stage()
     looks = _looks(stage, Path(directory))
-    _room(stage, looks)
+    a.closed_room(stage, HALF_X, HALF_Z, HEIGHT, looks["floor_tiles"], looks["wall_tiles"], looks["ceiling"])
     _fixtures(stage, looks)
     _lights_and_camera(stage)
     return a.save(stage, Path(directory))

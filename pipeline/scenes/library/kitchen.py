@@ -33,15 +33,6 @@ def _looks(stage, directory: Path) -> dict:
     }
 
 
-def _room(stage, looks: dict) -> None:
-    a.xform(stage, "/World/Room")
-    center, size = (0.0, HEIGHT / 2, 0.0), (2 * HALF, HEIGHT, 2 * HALF)
-    a.box(stage, "/World/Room/Floor", center, size, looks["floor"], inward=True, faces=("-y",))
-    a.box(stage, "/World/Room/Walls", center, size, looks["walls"], inward=True,
-          faces=("-x", "+x", "-z", "+z"))
-    a.box(stage, "/World/Room/Ceiling", center, size, looks["ceiling"], inward=True, faces=("+y",))
-
-
 def _counters(stage, looks: dict) -> None:
     a.xform(stage, "/World/Counter")
     a.box(stage, "/World/Counter/Base", (-0.3, 0.43, -1.7), (3.0, 0.86, 0.6), looks["cabinets"])
@@ -99,7 +90,7 @@ def author_kitchen(directory: str | Path) -> Path:
     """Write the kitchen into ``directory`` (scene.usda and textures/); deterministic."""
     stage = a.new_stage()
     looks = _looks(stage, Path(directory))
-    _room(stage, looks)
+    a.closed_room(stage, HALF, HALF, HEIGHT, looks["floor"], looks["walls"], looks["ceiling"])
     _counters(stage, looks)
     _cookware(stage, looks)
     _lights_and_camera(stage, looks)
