@@ -11,6 +11,7 @@ demo: bootstrap
 	$(VENV)/bin/mcdp run configs/quickstart.yaml
 
 test: bootstrap
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 
 schemas: bootstrap

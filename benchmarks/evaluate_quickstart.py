@@ -48,7 +48,8 @@ def main() -> None:
     if args.methods:
         evaluation = evaluation.model_copy(update={"methods": args.methods})
     if args.no_stability:
-        evaluation = evaluation.model_copy(update={"stability": evaluation.stability.model_copy(update={"enabled": False})})
+        stability = evaluation.stability.model_copy(update={"enabled": False})
+        evaluation = evaluation.model_copy(update={"stability": stability})
     out = args.out or tempfile.mkdtemp(prefix="mcdp-eval-bench-")
     marks: list[tuple[int, float]] = []
 
@@ -65,7 +66,8 @@ def main() -> None:
         progress.unsubscribe(listener)
     total = time.perf_counter() - t0
     report = EvaluationReport.model_validate_json(Path(json_path).read_text())
-    labels = ["load items and models", "main evaluation", *(["stability suite"] if evaluation.stability.enabled else []),
+    labels = ["load items and models", "main evaluation",
+              *(["stability suite"] if evaluation.stability.enabled else []),
               "model-size sweep and report" if evaluation.model_sweep.enabled else "report"]
     times = [t0] + [t for _, t in marks]
     phases = {label: round(b - a, 2) for label, a, b in zip(labels, times, times[1:])}

@@ -90,7 +90,7 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
         walls: dict[str, list[float]] = {m: [] for m in modes}
         for r in range(-1, rounds):  # round -1: warm-up
             for mode, run in modes.items():
-                wall = _timed(lambda: run(str(tmp / f"{mode}{r}.zarr")))
+                wall = _timed(lambda run=run, path=str(tmp / f"{mode}{r}.zarr"): run(path))
                 if r >= 0:
                     walls[mode].append(wall)
     server.stop()

@@ -12,7 +12,7 @@ class RunPaths:
     root: Path
 
     @classmethod
-    def of(cls, config: RunConfig) -> "RunPaths":
+    def of(cls, config: RunConfig) -> RunPaths:
         return cls(Path(config.work_dir) / config.name)
 
     @property

@@ -78,7 +78,7 @@ class TrainingConfig(StrictModel):
     seed: int = Field(0, ge=0)
 
     @model_validator(mode="after")
-    def _consistent(self) -> "TrainingConfig":
+    def _consistent(self) -> TrainingConfig:
         for name in ("kernel_size", "albedo_kernel_size"):
             if getattr(self, name) % 2 == 0:
                 raise ValueError(f"{name} must be odd (got {getattr(self, name)}); use e.g. 5 or 7")
@@ -110,7 +110,7 @@ class FlipConfig(StrictModel):
     ppd: float = Field(67.0, gt=0, description="pixels per degree of visual angle")
 
     @model_validator(mode="after")
-    def _ordered(self) -> "FlipConfig":
+    def _ordered(self) -> FlipConfig:
         if self.start_exposure > self.stop_exposure:
             raise ValueError(f"start_exposure ({self.start_exposure}) must be <= stop_exposure ({self.stop_exposure})")
         return self
@@ -153,8 +153,9 @@ class EvaluationConfig(StrictModel):
     models: list[ModelSpec] = Field(default_factory=list,
                                     description="checkpoints to evaluate; default: the run's model as 'kpcn'")
     device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="where models run (and are timed)")
-    threads: int | None = Field(1, ge=1, description="torch and OIDN CPU threads while evaluating (None: unchanged); "
-                                                   "1 is as fast at evaluation sizes and immune to a loaded, shared CPU")
+    threads: int | None = Field(1, ge=1, description="torch and OIDN CPU threads while evaluating (None: "
+                                                   "unchanged); 1 is as fast at evaluation sizes and immune "
+                                                   "to a loaded, shared CPU")
     trim: float = Field(0.001, ge=0, lt=0.5, description="fraction of per-pixel errors dropped at each end")
     flip: FlipConfig = FlipConfig()
     crop_size: int = Field(32, ge=8, description="side of the image crops in the report")

@@ -24,7 +24,7 @@ class Range(StrictModel):
     max: float
 
     @model_validator(mode="after")
-    def _ordered(self) -> "Range":
+    def _ordered(self) -> Range:
         if self.min > self.max:
             raise ValueError(f"min ({self.min}) must be <= max ({self.max}); swap them")
         return self
@@ -38,7 +38,7 @@ class PositiveRange(Range):
     """Interval of strictly positive values (lengths in metres, scale factors)."""
 
     @model_validator(mode="after")
-    def _positive(self) -> "PositiveRange":
+    def _positive(self) -> PositiveRange:
         if self.min <= 0.0:
             raise ValueError(f"min ({self.min}) must be > 0")
         return self
@@ -48,7 +48,7 @@ class UnitRange(Range):
     """Interval inside [0, 1] (roughness, fractions)."""
 
     @model_validator(mode="after")
-    def _unit(self) -> "UnitRange":
+    def _unit(self) -> UnitRange:
         if self.min < 0.0 or self.max > 1.0:
             raise ValueError(f"[{self.min}, {self.max}] must lie inside [0, 1]")
         return self
@@ -58,7 +58,7 @@ class FovRange(Range):
     """Horizontal field of view in degrees, inside (0, 180)."""
 
     @model_validator(mode="after")
-    def _in_bounds(self) -> "FovRange":
+    def _in_bounds(self) -> FovRange:
         if not (0.0 < self.min and self.max < 180.0):
             raise ValueError("field of view must lie inside (0, 180) degrees")
         return self
@@ -68,7 +68,7 @@ class AngleRange(Range):
     """Angle interval in degrees inside [-360, 360]."""
 
     @model_validator(mode="after")
-    def _in_bounds(self) -> "AngleRange":
+    def _in_bounds(self) -> AngleRange:
         if self.min < -360.0 or self.max > 360.0:
             raise ValueError("angles must lie inside [-360, 360] degrees")
         return self
@@ -82,7 +82,7 @@ class Box(StrictModel):
     weight: float = Field(1.0, gt=0.0, description="relative probability of choosing this box")
 
     @model_validator(mode="after")
-    def _ordered(self) -> "Box":
+    def _ordered(self) -> Box:
         for axis, lo, hi in zip("xyz", self.min, self.max):
             if lo > hi:
                 raise ValueError(f"min.{axis} ({lo}) must be <= max.{axis} ({hi}): the box is inverted")
@@ -100,7 +100,7 @@ class ColorRange(StrictModel):
     color_max: RGB
 
     @model_validator(mode="after")
-    def _ordered_colors(self) -> "ColorRange":
+    def _ordered_colors(self) -> ColorRange:
         for c, lo, hi in zip("rgb", self.color_min, self.color_max):
             if lo > hi:
                 raise ValueError(f"color_min.{c} ({lo}) must be <= color_max.{c} ({hi})")
@@ -288,7 +288,7 @@ class PrimTransform(StrictModel):
     translate_max: Vec3 = [0.0, 0.0, 0.0]
 
     @model_validator(mode="after")
-    def _ordered(self) -> "PrimTransform":
+    def _ordered(self) -> PrimTransform:
         for axis, lo, hi in zip("xyz", self.translate_min, self.translate_max):
             if lo > hi:
                 raise ValueError(f"translate_min.{axis} ({lo}) must be <= translate_max.{axis} ({hi})")
@@ -378,7 +378,7 @@ class PerturbationSpace(StrictModel):
         return v
 
     @model_validator(mode="after")
-    def _volumes(self) -> "PerturbationSpace":
+    def _volumes(self) -> PerturbationSpace:
         if self.box_choice == "volume":
             flat = [i for i, b in enumerate(self.camera_boxes) if b.volume() <= 0.0]
             if flat:

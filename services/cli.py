@@ -13,7 +13,9 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from services.console import err, fail as _fail, load_run_config, load_spec as _load
+from services.console import err, load_run_config
+from services.console import fail as _fail
+from services.console import load_spec as _load
 
 app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
                   no_args_is_help=True, add_completion=False)
@@ -61,7 +63,8 @@ def run(config: Path = typer.Argument(..., help="run config (kind: run_config), 
 def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_config); its evaluation section"),
              model: Path | None = typer.Option(None, "--model", help="checkpoint (default: the run's model.pt)"),
              store: Path | None = typer.Option(None, "--store", help="dataset store (default: the run's)"),
-             out: Path | None = typer.Option(None, "--out", help="report directory (default: the run's report/)")) -> None:
+             out: Path | None = typer.Option(None, "--out",
+                                             help="report directory (default: the run's report/)")) -> None:
     """Evaluate every selected method (noisy, baselines, NFOR, OIDN, models) on the store's
     held-out items through Prefect on the embedded default: HTML + JSON report."""
     cfg = load_run_config(config, "mcdp evaluate")

@@ -111,9 +111,9 @@ def submit(
     SPEC is validated here first (same errors as `mcdp validate`, exit 2); then a flow run is
     created on the server at PREFECT_API_URL and its id and UI URL are printed."""
     from schemas.io import SpecError
-    from services.deployments import lookup
     from schemas.run import RunConfig
     from schemas.spec import PerturbationSpace
+    from services.deployments import lookup
     from services.submit import as_run_config, parameters
 
     model = load_spec(spec)

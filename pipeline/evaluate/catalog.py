@@ -24,6 +24,7 @@ from pipeline.train.device import resolve_device
 from schemas.report import MethodInfo
 from schemas.run import ModelSpec
 
+
 @dataclass(frozen=True)
 class Entry:
     """A method with what the report says about it; ``split`` for kernel predictors."""

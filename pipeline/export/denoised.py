@@ -18,8 +18,9 @@ def denoise_store(model_path: str, store_path: str, out_dir: str, *, split: str 
                   on_item: Callable[[int, int], None] | None = None) -> str:
     """Denoise every complete item of ``split`` (None: all) at each total spp in ``spps``
     (default: every spp the item offers). Writes ``out_dir/item{index:06d}_spp{spp:04d}.exr`` with layer
-    ``color`` (denoised, (H, W, 3) float32 linear HDR; header ``item``, ``spp``), and ``out_dir/denoised.json`` (files, seconds per image); returns the
-    JSON's path. Files are written whole or not at all; an existing output is kept (resumes).
+    ``color`` (denoised, (H, W, 3) float32 linear HDR; header ``item``, ``spp``), and
+    ``out_dir/denoised.json`` (files, seconds per image); returns the JSON's path. Files are
+    written whole or not at all; an existing output is kept (resumes).
     ``on_item(done, total)`` is called after each item."""
     denoiser = load_denoiser(model_path, device)
     store = DatasetStore(store_path)

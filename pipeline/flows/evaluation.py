@@ -60,7 +60,7 @@ def nightly_evaluation(config: RunConfig, date: str | None = None) -> dict[str, 
     if model is None:
         raise FileNotFoundError(f"no trained model under {config.work_dir!r}/*/model/{CHECKPOINT_NAME}; "
                                 "run the train deployment first")
-    day = date or dt.datetime.now(dt.timezone.utc).date().isoformat()
+    day = date or dt.datetime.now(dt.UTC).date().isoformat()
     history = os.path.join(config.work_dir, HISTORY_DIR)
     store = generate_dataset(config)
     out = evaluate_model(config, model_path=model, store_path=store,

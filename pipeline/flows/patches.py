@@ -6,8 +6,8 @@ from prefect import flow, task
 
 from pipeline import progress
 from pipeline.flows.scaling import task_runner
-from pipeline.paths import RunPaths
 from pipeline.patches.extract import extract_patches as extract
+from pipeline.paths import RunPaths
 from pipeline.store import DatasetStore
 from schemas.run import RunConfig
 

@@ -27,7 +27,7 @@ class HalfPair:
     depth_scale: float
     nonfinite: int = 0
 
-    def swapped(self) -> "HalfPair":
+    def swapped(self) -> HalfPair:
         """Rows exchanged: each half sees the other's buffers (the cross-filtering partner)."""
         return HalfPair(self.color.flip(0), self.color_var.flip(0), self.features.flip(0),
                         self.features_var.flip(0), self.depth_scale, self.nonfinite)

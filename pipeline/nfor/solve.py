@@ -19,7 +19,7 @@ class SolveStats:
     constant_columns: int = 0
     fallbacks: int = 0
 
-    def __iadd__(self, other: "SolveStats") -> "SolveStats":
+    def __iadd__(self, other: SolveStats) -> SolveStats:
         self.windows += other.windows
         self.constant_columns += other.constant_columns
         self.fallbacks += other.fallbacks

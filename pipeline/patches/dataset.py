@@ -14,7 +14,8 @@ from pipeline.patches.extract import CHUNK, FORMAT, image_channels
 class PatchChunks(torch.utils.data.Dataset):
     """Element i is chunk i of the store: name -> (n, P, P, C) float32 images for ``names``
     (default: every buffer and ``reference``), n = 16 except maybe for the last chunk; ``attrs`` are
-    the store's (extraction stats). Arrays open lazily, so the dataset can be handed to DataLoader workers (use a spawn/forkserver context)."""
+    the store's (extraction stats). Arrays open lazily, so the dataset can be handed to DataLoader
+    workers (use a spawn/forkserver context)."""
 
     def __init__(self, path: str, names: Iterable[str] | None = None):
         self.path = path

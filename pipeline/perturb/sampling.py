@@ -14,8 +14,15 @@ import numpy as np
 from pxr import UsdLux
 from pydantic import BaseModel
 
-from schemas.perturbation import (CameraSample, EnvironmentSample, LightSample, MaterialSample,
-                                  Perturbation, SceneEnvironmentSample, TransformSample)
+from schemas.perturbation import (
+    CameraSample,
+    EnvironmentSample,
+    LightSample,
+    MaterialSample,
+    Perturbation,
+    SceneEnvironmentSample,
+    TransformSample,
+)
 from schemas.spec import PerturbationSpace, Range
 
 _CAMERA, _MATERIALS, _RENDER, _ENVIRONMENT, _TRANSFORMS, _LIGHTS, _PREVIEW = range(7)

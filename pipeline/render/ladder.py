@@ -4,8 +4,9 @@ One launch traces, for a tile of rows, 2 x (top rung) independent samples per pi
 half go to buffer A, the second to B; a small path-traced reference can ride along in the same
 launch (``reference_spp`` more samples per pixel, after the halves'). Every rung of both halves
 comes from per-half running sums over the per-sample values (one more, small kernel), so the
-whole ladder costs what one render of the same total spp costs. Per-sample values come straight from the feature integrator (box filter semantics: a
-sample counts for the pixel it was taken in). Rung s of a half is the mean of s samples and the
+whole ladder costs what one render of the same total spp costs. Per-sample values come straight
+from the feature integrator (box filter semantics: a sample counts for the pixel it was taken
+in). Rung s of a half is the mean of s samples and the
 variance of that mean is (E[x^2] - E[x]^2) / (s - 1); at s = 1 a single half cannot estimate it,
 so the halves' difference is used: var = (A - B)^2 / 2 (unbiased for one sample). The moments
 are taken of x - x0 (x0: the half's first sample of that pixel), which leaves the variance

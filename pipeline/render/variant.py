@@ -6,7 +6,7 @@ import glob
 import os
 import re
 import warnings
-from functools import lru_cache
+from functools import cache
 
 _LLVM_GLOBS = (
     "/usr/lib/x86_64-linux-gnu/libLLVM*.so*",
@@ -36,7 +36,7 @@ def _cuda_available() -> bool:
     return any(os.path.exists(p) for p in ("/dev/nvidia0", "/dev/nvidiactl"))
 
 
-@lru_cache(maxsize=None)
+@cache
 def select_variant(preferred: str | None = None) -> str:
     """Set and return the Mitsuba variant. ``preferred`` (or env MCDP_VARIANT) forces one.
 

@@ -11,8 +11,16 @@ from pydantic import TypeAdapter
 
 from pipeline.scenes import procedural
 from pipeline.scenes.slots import SlotState, constant
-from schemas.perturbation import (DiffuseSample, FabricSample, GlassSample, MaterialSample, MetalSample,
-                                  ParquetSample, TilesSample, WoodSample)
+from schemas.perturbation import (
+    DiffuseSample,
+    FabricSample,
+    GlassSample,
+    MaterialSample,
+    MetalSample,
+    ParquetSample,
+    TilesSample,
+    WoodSample,
+)
 
 _ADAPTER = TypeAdapter(MaterialSample)
 

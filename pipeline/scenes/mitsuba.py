@@ -24,8 +24,7 @@ import numpy as np
 
 from pipeline.render.variant import select_variant
 from pipeline.scenes.assets import check_inside
-from pipeline.scenes.converted import (ConvertedScene, EnvironmentData, InstancesData, MeshData,
-                                       ShapeGroupData)
+from pipeline.scenes.converted import ConvertedScene, EnvironmentData, InstancesData, MeshData, ShapeGroupData
 from pipeline.scenes.environment import EnvState, base_env, envmap_dict
 from pipeline.scenes.errors import SceneError
 from pipeline.scenes.framing import framing_camera

@@ -2,8 +2,15 @@
 approximated or skipped, and why."""
 from __future__ import annotations
 
-from pipeline.scenes.converted import (ConvertedScene, EnvironmentData, InstancesData, MeshData,
-                                       ShapeGroupData, SlotMaterial, TextureRef)
+from pipeline.scenes.converted import (
+    ConvertedScene,
+    EnvironmentData,
+    InstancesData,
+    MeshData,
+    ShapeGroupData,
+    SlotMaterial,
+    TextureRef,
+)
 
 
 def _slot(material: SlotMaterial) -> dict:

@@ -14,13 +14,20 @@ from dataclasses import replace
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdShade
 
-from pipeline.scenes.converted import (ConvertedScene, EnvironmentData, InstancesData, MeshData,
-                                       SceneCamera, ShapeGroupData, SlotMaterial)
+from pipeline.scenes.converted import (
+    ConvertedScene,
+    EnvironmentData,
+    InstancesData,
+    MeshData,
+    SceneCamera,
+    ShapeGroupData,
+    SlotMaterial,
+)
 from pipeline.scenes.errors import SceneError
 from pipeline.scenes.usd_gprim import GPRIM_TYPES, gprim_polygons
 from pipeline.scenes.usd_light import LIGHT_TYPES, LightReader
 from pipeline.scenes.usd_material import convert_material, default_material
-from pipeline.scenes.usd_mesh import Polygons, mesh_polygons, split_by_slot, triangulate
+from pipeline.scenes.usd_mesh import mesh_polygons, split_by_slot, triangulate
 from pipeline.scenes.usd_stage import stage_time
 from schemas.spec import StageOptions
 

@@ -2,7 +2,8 @@
 
 UsdPreviewSurface: diffuseColor, roughness and metallic as constants or UsdUVTexture lookups
 (file, st primvar via UsdPrimvarReader_float2, UsdTransform2d, scale, bias,
-sourceColorSpace; every wrap mode renders as repeat), a textured ``normal`` as a normal map, clearcoat / clearcoatRoughness,
+sourceColorSpace; every wrap mode renders as repeat), a textured ``normal`` as a normal map,
+clearcoat / clearcoatRoughness,
 emissiveColor (constant), and ``opacity`` < 1 approximated as a dielectric of index ``ior``
 (spec_trans = 1 - opacity). Approximated with a warning: cutout opacity (opacityThreshold > 0,
 rendered opaque), the specular workflow (metallic 0), displacement (ignored).

@@ -67,7 +67,7 @@ class DatasetStore:
                              f"this code reads layout {LAYOUT_VERSION}; delete it and re-run the dataset")
 
     @classmethod
-    def create(cls, path: str, attrs: dict[str, Any]) -> "DatasetStore":
+    def create(cls, path: str, attrs: dict[str, Any]) -> DatasetStore:
         """Create the store with dataset ``attrs`` (must hold a ``fingerprint``), or open an
         existing one made from the same fingerprint; a different one is an error."""
         try:

@@ -32,7 +32,8 @@ def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, se
 
 @pytest.fixture
 def items() -> list[Item]:
-    return [synthetic_item(0, "box", [1, 2, 4]), synthetic_item(1, "box", [1, 2, 4]), synthetic_item(2, "spheres", [1, 2, 4])]
+    return [synthetic_item(0, "box", [1, 2, 4]), synthetic_item(1, "box", [1, 2, 4]),
+            synthetic_item(2, "spheres", [1, 2, 4])]
 
 
 @pytest.fixture(scope="package", autouse=True)

@@ -12,7 +12,12 @@ from pipeline.evaluate.report import write_report
 from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.summary import headline_markdown
 from schemas.report import (
-    EvaluationReport, MethodInfo, MetricSettings, ModelSelectionRow, StabilityRow, StressCaseInfo,
+    EvaluationReport,
+    MethodInfo,
+    MetricSettings,
+    ModelSelectionRow,
+    StabilityRow,
+    StressCaseInfo,
 )
 
 
@@ -78,7 +83,8 @@ def test_history_appends_replaces_and_indexes(report_and_strips, tmp_path):
     hist = tmp_path / "history"
     index = append_night(str(hist), json_path, "2025-01-02")
     append_night(str(hist), json_path, "2025-01-01")
-    better = report.model_copy(update={"results": [r.model_copy(update={"relmse": r.relmse / 2}) for r in report.results]})
+    halved = [r.model_copy(update={"relmse": r.relmse / 2}) for r in report.results]
+    better = report.model_copy(update={"results": halved})
     (tmp_path / "night3").mkdir()
     (tmp_path / "night3" / "report.json").write_text(better.model_dump_json())
     assert append_night(str(hist), str(tmp_path / "night3" / "report.json"), "2025-01-02") == index

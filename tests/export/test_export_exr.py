@@ -7,7 +7,7 @@ from pipeline.export.exr import read_exr, read_exr_attrs, write_exr, write_item_
 from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
 
 
-def _item(index: int = 17, ladder: list[int] = [2, 4], h: int = 5, w: int = 7) -> Item:
+def _item(index: int = 17, ladder: tuple[int, ...] = (2, 4), h: int = 5, w: int = 7) -> Item:
     rng = np.random.default_rng(0)
     halves = {
         half: {n: rng.normal(0, 10, (len(ladder), h, w, FEATURE_CHANNELS[n.removesuffix("_var")])).astype(np.float32)
@@ -15,7 +15,7 @@ def _item(index: int = 17, ladder: list[int] = [2, 4], h: int = 5, w: int = 7) -
         for half in ("A", "B")
     }
     halves["A"]["color"][0, 0, 0] = 1e30  # HDR range and float32 exactness
-    return Item(index, ladder, halves, rng.random((h, w, 3), dtype=np.float32), {"scene": "box", "split": "test"})
+    return Item(index, list(ladder), halves, rng.random((h, w, 3), dtype=np.float32), {"scene": "box", "split": "test"})
 
 
 def test_write_item_exr_round_trips_exactly(tmp_path):

@@ -4,8 +4,14 @@ import pytest
 import torch
 
 import pipeline.nfor.nlmeans as nlmeans
-from pipeline.nfor.nlmeans import (DISTANCE_CLAMP, DISTANCE_CUTOFF, EPSILON, MIN_CENTER_WEIGHT, nlmeans_filter,
-                                   nlmeans_weights)
+from pipeline.nfor.nlmeans import (
+    DISTANCE_CLAMP,
+    DISTANCE_CUTOFF,
+    EPSILON,
+    MIN_CENTER_WEIGHT,
+    nlmeans_filter,
+    nlmeans_weights,
+)
 from pipeline.nfor.params import NlMeansParams
 from pipeline.nfor.tiles import pad, replicate_pad
 

@@ -3,7 +3,11 @@ import itertools
 import numpy as np
 
 from pipeline.patches.augment import (
-    Augmentation, AugmentationStats, apply_augmentation, augment, sample_augmentation,
+    Augmentation,
+    AugmentationStats,
+    apply_augmentation,
+    augment,
+    sample_augmentation,
 )
 
 H, W = 4, 5

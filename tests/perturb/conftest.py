@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from pxr import Gf, UsdLux
 
-
 ROOM_HALF, ROOM_HEIGHT = 2.0, 3.0
 
 

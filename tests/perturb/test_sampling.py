@@ -1,8 +1,9 @@
 import pytest
 from pxr import UsdLux
+
+from pipeline.perturb import render_seeds, sample_perturbation
 from schemas.perturbation import Perturbation
 from schemas.spec import PerturbationSpace
-from pipeline.perturb import render_seeds, sample_perturbation
 
 SPACE = PerturbationSpace.model_validate({
     "scene": "living_room", "hotspots": [[0, 1, 0], [1, 1, 1]], "count": 20, "seed": 7,

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import pytest
 from pxr import Sdf, UsdShade
-from tests.scenes.stage_builders import add_material, bind, new_stage, unit_quad
 
 from pipeline.scenes import SceneError, load_scene
+from tests.scenes.stage_builders import add_material, bind, new_stage, unit_quad
 
 
 def write_quad_stage(path, sublayer: str | None = None, reference: str | None = None,

@@ -9,7 +9,6 @@ import mitsuba as mi
 import numpy as np
 import pytest
 from pxr import Gf, UsdGeom, UsdLux
-from tests.scenes.stage_builders import add_material, bind, look_at_camera, new_stage, st_quad
 
 from pipeline.perturb import sample_perturbation
 from pipeline.scenes import SceneError, apply_perturbation, build_scene, scene_slots
@@ -20,6 +19,7 @@ from pipeline.scenes.slots import principled_prefix
 from pipeline.scenes.usd import convert_stage
 from schemas.perturbation import Perturbation
 from schemas.spec import MATERIAL_FAMILIES, PerturbationSpace
+from tests.scenes.stage_builders import add_material, bind, look_at_camera, new_stage, st_quad
 
 PATH = {"type": "path", "max_depth": 6}
 CAMERA = {"origin": [-1.0, 1.5, 1.5], "target": [0.0, 0.5, -1.0], "up": [0, 1, 0], "fov_deg": 55.0}

@@ -7,11 +7,11 @@ import mitsuba as mi
 import numpy as np
 import pytest
 from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade
-from tests.scenes.stage_builders import add_material, add_mesh, bind, look_at_camera, new_stage, unit_quad
 
 from pipeline.scenes.converted import MeshData
 from pipeline.scenes.mitsuba import build_scene
 from pipeline.scenes.usd import convert_stage
+from tests.scenes.stage_builders import add_material, add_mesh, bind, look_at_camera, new_stage, unit_quad
 
 PATH = {"type": "path", "max_depth": 3}
 

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 from pxr import Gf, Sdf, UsdGeom
-from tests.scenes.stage_builders import add_material, add_mesh, bind, new_stage
 
 from pipeline.scenes.converted import InstancesData, MeshData, ShapeGroupData
 from pipeline.scenes.framing import framing_camera, scene_bounds
 from pipeline.scenes.report import conversion_report
 from pipeline.scenes.usd import convert_stage
 from pipeline.scenes.usd_gprim import SEGMENTS
+from tests.scenes.stage_builders import add_material, add_mesh, bind, new_stage
 
 
 def only_mesh(conv) -> MeshData:

@@ -9,11 +9,11 @@ import numpy as np
 import OpenEXR
 import pytest
 from pxr import Gf, UsdLux
-from tests.scenes.stage_builders import new_stage
 
 from pipeline.scenes.converted import EnvironmentData
 from pipeline.scenes.mitsuba import build_scene
 from pipeline.scenes.usd import convert_stage
+from tests.scenes.stage_builders import new_stage
 
 PATH = {"type": "path", "max_depth": 2}
 

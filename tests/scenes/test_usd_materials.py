@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from PIL import Image
 from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade
-from tests.scenes.stage_builders import add_material, bind, look_at_camera, new_stage, st_quad, textured_material
 
 from pipeline.evaluate.tonemap import srgb_oetf
 from pipeline.scenes.converted import TextureRef
 from pipeline.scenes.mitsuba import build_scene
 from pipeline.scenes.usd import convert_stage
+from tests.scenes.stage_builders import add_material, bind, look_at_camera, new_stage, st_quad, textured_material
 
 #: 2 x 2 texture: top row red, green; bottom row blue, white (linear values).
 QUADRANTS = np.array([[[0.8, 0.1, 0.1], [0.1, 0.8, 0.1]], [[0.1, 0.1, 0.8], [0.9, 0.9, 0.9]]])

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pxr import Gf, UsdGeom
-from tests.scenes.stage_builders import add_material, add_mesh, bind, look_at_camera, new_stage, unit_quad
 
 from pipeline.scenes import SceneError, load_scene
 from pipeline.scenes.converted import MeshData
 from pipeline.scenes.usd import convert_stage
 from schemas.spec import StageOptions
+from tests.scenes.stage_builders import add_material, add_mesh, bind, look_at_camera, new_stage, unit_quad
 
 
 def meshes(conv) -> dict[str, MeshData]:

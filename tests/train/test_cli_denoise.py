@@ -41,7 +41,8 @@ def test_denoise_a_full_exr_and_split_files(trained, held_out, tmp_path):
 
     res = runner.invoke(app, args[:-2])  # without --visibility
     assert res.exit_code == 2 and "visibility, visibility_var" in res.output
-    write_exr(str(tmp_path / "small.exr"), {"albedo": buffers["albedo"][:8], "albedo_var": buffers["albedo_var"][:8]}, {})
+    small = {"albedo": buffers["albedo"][:8], "albedo_var": buffers["albedo_var"][:8]}
+    write_exr(str(tmp_path / "small.exr"), small, {})
     res = runner.invoke(app, [*args, "--albedo", str(tmp_path / "small.exr")])
     assert res.exit_code == 2 and "albedo" in res.output and "disagree" in res.output
     res = runner.invoke(app, [*args, "--depth", str(files["normal"])])

@@ -4,7 +4,14 @@ import torch
 
 from pipeline.train.normalize import MIN_STD, Normalizer, moments
 from pipeline.train.preprocess import (
-    COLOR_FEATURES, INPUT_BUFFERS, decode_color, encode_color, feature_layout, features, sanitize, to_tensors,
+    COLOR_FEATURES,
+    INPUT_BUFFERS,
+    decode_color,
+    encode_color,
+    feature_layout,
+    features,
+    sanitize,
+    to_tensors,
 )
 from tests.synthetic import synthetic_item
 

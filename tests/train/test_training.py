@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 import torch
 
+from pipeline.patches.dataset import PatchChunks
 from pipeline.train.checkpoint import Denoiser, load_denoiser, save_checkpoint
 from pipeline.train.loop import fit_normalizers, train
 from pipeline.train.loss import mape, relmse
 from pipeline.train.model import DenoisingNet
-from pipeline.patches.dataset import PatchChunks
 from tests.train.helpers import randomize
 
 
@@ -53,7 +53,7 @@ def test_training_is_seeded(synthetic_store, tiny_cfg, tmp_path):
     a = train(synthetic_store, cfg, str(tmp_path / "a"), progress=lambda step, loss: calls.append((step, loss)))
     b = train(synthetic_store, cfg, str(tmp_path / "b"))
     c = train(synthetic_store, cfg.model_copy(update={"seed": 1}), str(tmp_path / "c"))
-    assert [s for s, _ in calls] == [1, 2, 3, 4, 5] and all(np.isfinite(l) for _, l in calls)
+    assert [s for s, _ in calls] == [1, 2, 3, 4, 5] and all(np.isfinite(v) for _, v in calls)
     sa, sb, sc = (torch.load(p, weights_only=True)["state_dict"] for p in (a, b, c))
     assert all(torch.equal(sa[k], sb[k]) for k in sa)
     assert not all(torch.equal(sa[k], sc[k]) for k in sa)
