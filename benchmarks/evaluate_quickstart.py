@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="report directory (default: a temporary one)")
     args = ap.parse_args()
 
-    from pipeline import progress
+    from pipeline.core import progress
     from pipeline.evaluate.stage import evaluate_store
     from pipeline.evaluate.summary import headline_markdown
     from pipeline.paths import RunPaths

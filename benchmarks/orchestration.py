@@ -56,9 +56,9 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     from prefect.task_runners import ThreadPoolTaskRunner
     from prefect_dask import DaskTaskRunner
 
+    from pipeline.core.variant import select_variant
     from pipeline.dataset import open_store, plan_items, render_item
     from pipeline.flows.dataset import generate_dataset
-    from pipeline.render.variant import select_variant
     from schemas.io import load
 
     cfg = load(REPO / "configs" / "quickstart.yaml")

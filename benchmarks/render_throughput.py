@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=128, help="image side in pixels")
     args = ap.parse_args()
 
-    from pipeline.render.variant import select_variant
+    from pipeline.core.variant import select_variant
 
     variant = select_variant()
     import mitsuba as mi

@@ -38,7 +38,7 @@ def run(config: Path = typer.Argument(..., help="run config (kind: run_config), 
     from services.env import configure_prefect
 
     configure_prefect(RunPaths.of(cfg).prefect_home)
-    from pipeline import progress
+    from pipeline.core import progress
     from pipeline.flows.pipeline import run_pipeline
 
     with Progress(TextColumn("{task.description:<10}"), BarColumn(), MofNCompleteColumn(),

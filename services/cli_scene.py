@@ -34,7 +34,7 @@ def _convert(scene: str, root: Path | None, camera: str | None):
 def _write_png(image, out: Path) -> None:
     from PIL import Image
 
-    from pipeline.evaluate.tonemap import to_srgb8
+    from pipeline.core.tonemap import to_srgb8
 
     out.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(image if image.dtype.name == "uint8" else to_srgb8(image)).save(out)

@@ -19,7 +19,7 @@ os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
 def scene_cache(tmp_path_factory) -> str:
     """Built-in scenes are authored into a temporary cache (never the user's); the Mitsuba
     variant is chosen once."""
-    from pipeline.render.variant import select_variant
+    from pipeline.core.variant import select_variant
 
     old = os.environ.get("MCDP_SCENE_CACHE")
     os.environ["MCDP_SCENE_CACHE"] = str(tmp_path_factory.mktemp("scene_cache"))

@@ -11,11 +11,11 @@ import json
 import threading
 from importlib import metadata
 
-from pipeline import progress
+from pipeline.core import progress
+from pipeline.core.variant import select_variant
 from pipeline.perturb import render_seeds, sample_perturbation
 from pipeline.references.item import inline_reference_spp, render_item_reference
 from pipeline.render.ladder import render_ladder
-from pipeline.render.variant import select_variant
 from pipeline.store import DatasetStore
 from schemas.run import DatasetConfig
 from schemas.spec import PerturbationSpace

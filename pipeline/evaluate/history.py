@@ -13,11 +13,9 @@ from __future__ import annotations
 
 import datetime as dt
 import html
-import os
-import shutil
-import uuid
 from pathlib import Path
 
+from pipeline.core import atomic
 from pipeline.evaluate.charts import scene_means, trend_uri
 from pipeline.evaluate.report import HTML_NAME
 from schemas.report import EvaluationReport, History, Night, NightSummary
@@ -25,18 +23,6 @@ from schemas.report import EvaluationReport, History, Night, NightSummary
 HISTORY_NAME = "history.json"
 INDEX_NAME = "index.html"
 NIGHTS_DIR = "nights"
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _atomic_copy(src: Path, dst: Path) -> None:
-    tmp = dst.with_name(f".{dst.name}.tmp-{uuid.uuid4().hex[:8]}")
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
 
 
 def summarize(report: EvaluationReport) -> list[NightSummary]:
@@ -82,17 +68,17 @@ def append_night(history_dir: str, report_json_path: str, date: dt.date | str) -
     night_dir.mkdir(parents=True, exist_ok=True)
     src = Path(report_json_path)
     report = EvaluationReport.model_validate_json(src.read_text())
-    _atomic_copy(src, night_dir / src.name)
+    atomic.copy_file(src, night_dir / src.name)
     page = None
     if (src.parent / HTML_NAME).exists():
-        _atomic_copy(src.parent / HTML_NAME, night_dir / HTML_NAME)
+        atomic.copy_file(src.parent / HTML_NAME, night_dir / HTML_NAME)
         page = (night_dir / HTML_NAME).relative_to(root).as_posix()
     night = Night(date=day, report_json=(night_dir / src.name).relative_to(root).as_posix(), report_html=page,
                   summary=summarize(report), stability_failures=sum(r.failed for r in report.stability),
                   stability_cells=len(report.stability))
     history = load_history(history_dir)
     history.nights = sorted([n for n in history.nights if n.date != day] + [night], key=lambda n: n.date)
-    _atomic_write(root / HISTORY_NAME, history.model_dump_json(indent=2))
+    atomic.write_text(root / HISTORY_NAME, history.model_dump_json(indent=2))
     index = root / INDEX_NAME
-    _atomic_write(index, render_index(history))
+    atomic.write_text(index, render_index(history))
     return str(index)

@@ -27,7 +27,7 @@ from types import ModuleType
 
 import numpy as np
 
-from pipeline.evaluate.tonemap import metric_tonemap
+from pipeline.core.tonemap import metric_tonemap
 from schemas.run import FlipConfig
 
 EPS = 0.01

@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from pipeline.core import atomic
+from pipeline.core.tonemap import to_srgb8
 from pipeline.evaluate.charts import error_spp_uri, method_colors, speed_accuracy_uri
 from pipeline.evaluate.crops import worst_window
 from pipeline.evaluate.metrics import relmse
 from pipeline.evaluate.run import Strip, finite
 from pipeline.evaluate.summary import format_cell, headline, stability_line
-from pipeline.evaluate.tonemap import to_srgb8
 from schemas.report import EvaluationReport, ResultRow, StabilityRow
 from schemas.run import EvaluationConfig
 
@@ -198,6 +199,6 @@ def write_report(report: EvaluationReport, strips: list[Strip], out_dir: str,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     html_path, json_path = out / HTML_NAME, out / JSON_NAME
-    html_path.write_text(render_html(report, strips, crop_size), encoding="utf-8")
-    json_path.write_text(report.model_dump_json(indent=2), encoding="utf-8")
+    atomic.write_text(html_path, render_html(report, strips, crop_size))
+    atomic.write_text(json_path, report.model_dump_json(indent=2))
     return str(html_path), str(json_path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 
-from pipeline import progress
+from pipeline.core import progress
 from pipeline.evaluate.catalog import Entry, available, select
 from pipeline.evaluate.heldout import held_out_space, render_held_out
 from pipeline.evaluate.host import host_description, torch_threads

@@ -3,11 +3,11 @@ and references of the same items come from ``mcdp export``)."""
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+from pipeline.core import atomic
 from pipeline.export.exr import write_exr
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
@@ -38,13 +38,11 @@ def denoise_store(model_path: str, store_path: str, out_dir: str, *, split: str 
                 t0 = time.perf_counter()
                 layers = {"color": denoiser.denoise(buffers)}
                 row["seconds"] = round(time.perf_counter() - t0, 4)
-                tmp = path.with_name(f".{path.name}.tmp.exr")
-                write_exr(str(tmp), layers, {"item": index, "spp": spp, "half": "denoised"})
-                os.replace(tmp, path)
+                write_exr(str(path), layers, {"item": index, "spp": spp, "half": "denoised"})
             rows.append(row)
         if on_item:
             on_item(n, len(indices))
     summary = out / "denoised.json"
-    summary.write_text(json.dumps({"model": model_path, "store": store_path, "steps": denoiser.steps,
-                                   "images": rows}, indent=2))
+    atomic.write_text(summary, json.dumps({"model": model_path, "store": store_path, "steps": denoiser.steps,
+                                           "images": rows}, indent=2))
     return str(summary)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
+from pipeline.core.atomic import atomic_path
 from pipeline.store.item import Item
 
 #: Feature -> channel suffixes, in array channel order. ``<feature>_var`` uses the same.
@@ -47,7 +48,7 @@ def _suffixes(layer: str) -> tuple[str, ...]:
 
 def write_exr(path: str, buffers: dict[str, np.ndarray], attrs: dict[str, int | str]) -> None:
     """Write buffers (name -> (H, W, C) array, stored as float32) to one multi-layer EXR at ``path``
-    with the custom header ``attrs``."""
+    with the custom header ``attrs``, atomically."""
     channels = {}
     for layer, arr in buffers.items():
         suffixes = _suffixes(layer)
@@ -56,8 +57,8 @@ def write_exr(path: str, buffers: dict[str, np.ndarray], attrs: dict[str, int | 
         for c, suffix in enumerate(suffixes):
             channels[f"{layer}.{suffix}"] = np.ascontiguousarray(arr[..., c], dtype=np.float32)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage, **attrs}
-    with OpenEXR.File(header, channels) as f:
-        f.write(str(path))
+    with OpenEXR.File(header, channels) as f, atomic_path(path) as tmp:
+        f.write(str(tmp))
 
 
 def read_exr(path: str) -> dict[str, np.ndarray]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from prefect import flow, task
 
-from pipeline import progress
+from pipeline.core import progress
 from pipeline.dataset import missing_items, open_store, plan_items, render_item
 from pipeline.flows.scaling import gpu_placement, gpu_slot, is_cuda, task_runner
 from pipeline.paths import RunPaths

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from prefect import flow, task
 
-from pipeline import progress
+from pipeline.core import progress
 from pipeline.export.denoised import denoise_store as denoise
 from pipeline.flows.scaling import gpu_slot
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from prefect import flow, task
 
-from pipeline import progress
+from pipeline.core import progress
 from pipeline.flows.scaling import task_runner
 from pipeline.patches.extract import extract_patches as extract
 from pipeline.paths import RunPaths

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from prefect import flow, task
 
-from pipeline import progress
 from pipeline.catalog import newest_complete_dataset
+from pipeline.core import progress
 from pipeline.flows.patches import extract_patches
 from pipeline.flows.scaling import gpu_slot
 from pipeline.paths import RunPaths

@@ -17,13 +17,12 @@ absent, the previous store, or whole.
 from __future__ import annotations
 
 import os
-import shutil
-import uuid
 from collections.abc import Iterable, Iterator
 
 import numpy as np
 import zarr
 
+from pipeline.core.atomic import atomic_path
 from pipeline.patches.augment import AugmentationStats, augment
 from pipeline.patches.importance import importance_map, window_means
 from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
@@ -157,15 +156,6 @@ def extract_patches(items: Iterable[Item], cfg: PatchConfig, out_path: str) -> d
     """Write the patch store for the training items of ``items`` to ``out_path`` (replacing any
     store there) and return its stats (also stored as the group's attrs)."""
     out_path = os.path.abspath(out_path)
-    tag = uuid.uuid4().hex[:8]
-    tmp, old = f"{out_path}.tmp-{tag}", f"{out_path}.old-{tag}"
-    try:
-        stats = _write(items, cfg, tmp)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    if os.path.exists(out_path):
-        os.rename(out_path, old)
-    os.rename(tmp, out_path)
-    shutil.rmtree(old, ignore_errors=True)
+    with atomic_path(out_path) as tmp:
+        stats = _write(items, cfg, str(tmp))
     return {**stats, "path": out_path}

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from pipeline.evaluate.tonemap import to_srgb8
+from pipeline.core.tonemap import to_srgb8
 from pipeline.perturb.pruning import sample_valid_perturbation
 from schemas.perturbation import Perturbation, PruningRecord
 from schemas.spec import PerturbationSpace

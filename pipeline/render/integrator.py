@@ -8,7 +8,7 @@ values are what ``pipeline.render.ladder`` accumulates into means and variances.
 """
 from __future__ import annotations
 
-from pipeline.render.variant import select_variant
+from pipeline.core.variant import select_variant
 
 select_variant()  # the integrator subclasses a variant's class: a variant must be set first
 

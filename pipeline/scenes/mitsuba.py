@@ -22,7 +22,7 @@ from pathlib import Path
 import mitsuba as mi
 import numpy as np
 
-from pipeline.render.variant import select_variant
+from pipeline.core.variant import select_variant
 from pipeline.scenes.assets import check_inside
 from pipeline.scenes.converted import ConvertedScene, EnvironmentData, InstancesData, MeshData, ShapeGroupData
 from pipeline.scenes.environment import EnvState, base_env, envmap_dict

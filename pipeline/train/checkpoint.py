@@ -9,13 +9,12 @@ summary). It is self-contained: denoising needs no patch store. A resumable chec
 from __future__ import annotations
 
 import logging
-import os
-import uuid
 from collections.abc import Mapping
 
 import numpy as np
 import torch
 
+from pipeline.core.atomic import atomic_path
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
 from pipeline.train.model import DenoisingNet
@@ -33,8 +32,7 @@ log = logging.getLogger(__name__)
 
 def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: int, extra: dict | None = None,
                     training: dict | None = None) -> None:
-    """Write atomically (a temporary file in the same directory, then ``os.replace``);
-    ``training`` makes it resumable (see the module doc)."""
+    """Write atomically (``pipeline.core.atomic``); ``training`` makes it resumable (see the module doc)."""
     payload = {
         "version": CHECKPOINT_VERSION,
         "config": cfg.model_dump(),
@@ -45,13 +43,8 @@ def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: 
     }
     if training is not None:
         payload["training"] = training
-    tmp = f"{path}.tmp-{uuid.uuid4().hex[:8]}"
-    try:
+    with atomic_path(path) as tmp:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def read_checkpoint(path: str) -> dict:

@@ -5,20 +5,18 @@ from __future__ import annotations
 
 import json
 import os
-import uuid
 
 import numpy as np
+
+from pipeline.core import atomic
 
 JSON_NAME, PNG_NAME = "loss.json", "loss.png"
 ROLLING = 10
 
 
 def write_json(path: str, data: dict) -> None:
-    """Atomically: a temporary file, then ``os.replace``."""
-    tmp = f"{path}.tmp-{uuid.uuid4().hex[:8]}"
-    with open(tmp, "w") as f:
-        json.dump(data, f)
-    os.replace(tmp, path)
+    """Atomically."""
+    atomic.write_text(path, json.dumps(data))
 
 
 def plot_curves(path: str, losses: list[float], validations: list[dict]) -> None:
@@ -46,10 +44,9 @@ def plot_curves(path: str, losses: list[float], validations: list[dict]) -> None
         other.legend(loc="upper center")
     ax.legend(loc="upper right")
     fig.tight_layout()
-    tmp = f"{path}.tmp-{uuid.uuid4().hex[:8]}.png"
-    fig.savefig(tmp)
+    with atomic.atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def write_curves(out_dir: str, losses: list[float], validations: list[dict], data: dict) -> None:

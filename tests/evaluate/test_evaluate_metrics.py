@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
+from pipeline.core.tonemap import metric_tonemap, to_srgb8
 from pipeline.evaluate.metrics import PSNR_CAP_DB, flip, flip_map, mape, mse, psnr, relmse, ssim, trimmed_mean
-from pipeline.evaluate.tonemap import metric_tonemap, to_srgb8
 from schemas.run import FlipConfig
 
 

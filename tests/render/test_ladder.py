@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
+from pipeline.core.variant import select_variant
 from pipeline.perturb import sample_perturbation
 from pipeline.render.ladder import render_ladder, render_reference
-from pipeline.render.variant import select_variant
 from tests.conftest import REPO
 
 

@@ -1,6 +1,6 @@
 import os
 
-from pipeline.render.variant import find_libllvm, select_variant
+from pipeline.core.variant import find_libllvm, select_variant
 
 
 def test_variant_is_a_known_one_and_llvm_when_libllvm_exists():

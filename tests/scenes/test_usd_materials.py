@@ -8,7 +8,7 @@ import pytest
 from PIL import Image
 from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade
 
-from pipeline.evaluate.tonemap import srgb_oetf
+from pipeline.core.tonemap import srgb_oetf
 from pipeline.scenes.converted import TextureRef
 from pipeline.scenes.mitsuba import build_scene
 from pipeline.scenes.usd import convert_stage

@@ -10,7 +10,7 @@ import OpenEXR
 from PIL import Image
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
-from pipeline.evaluate.tonemap import srgb_oetf
+from pipeline.core.tonemap import srgb_oetf
 from pipeline.scenes.procedural import Pattern
 
 TEXTURE_DIR = "textures"
