@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.core import seeds
 from pipeline.evaluate.methods import Buffers, Method, method_inputs
 from pipeline.store.item import Item
 
@@ -142,13 +143,13 @@ def item_case(name: str, description: str, item: Item, spp: int) -> StressCase:
 
 def stress_cases(item: Item, spp: int, seed: int) -> list[StressCase]:
     """The 1-spp case (half A at its lowest rung, alone) and every corruption of ``item`` at the
-    total spp nearest ``spp``; corruption k draws from ``default_rng([seed, k])``."""
+    total spp nearest ``spp``; corruption k draws from ``seeds.keyed(seed, k)``."""
     spp = nearest_spp(item, spp)
     low = item.ladder[0]
     cases = [StressCase(f"{low}spp", f"half buffer A alone at {low} spp (variance from both halves; no halves "
                                      "for methods that need them)", low, item.reference, buffers=item.half("A", low))]
     a, b = item.half("A", spp // 2), item.half("B", spp // 2)
     for k, (name, (corrupt, description)) in enumerate(CORRUPTIONS.items()):
-        ca, cb, ref = corrupt(a, b, item.reference, spp // 2, np.random.default_rng([seed, k]))
+        ca, cb, ref = corrupt(a, b, item.reference, spp // 2, seeds.keyed(seed, k))
         cases.append(item_case(name, f"{description}; {spp} spp", _rung_item(item, spp, ca, cb, ref), spp))
     return cases

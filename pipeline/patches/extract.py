@@ -22,6 +22,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 import zarr
 
+from pipeline.core import seeds
 from pipeline.core.atomic import atomic_path
 from pipeline.patches.augment import AugmentationStats, augment
 from pipeline.patches.importance import importance_map, window_means
@@ -71,7 +72,7 @@ def item_patches(item: Item, cfg: PatchConfig, aug_stats: AugmentationStats,
     p = cfg.size
     if p > height or p > width:
         raise ValueError(f"patch size {p} exceeds item {item.index}'s {height}x{width}; lower patches.size")
-    rng = np.random.default_rng([cfg.seed, item.index])
+    rng = seeds.keyed(cfg.seed, item.index)
     n_uniform = int(cfg.uniform_fraction * cfg.per_item + 0.5)
     for spp in item.total_spps:
         images = item.buffers(spp)

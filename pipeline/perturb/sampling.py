@@ -1,7 +1,7 @@
 """Perturbation i of a space is a pure function of (space, space.seed, i, attempt).
 
-Each (index, purpose) gets its own ``numpy.random.SeedSequence(space.seed, spawn_key=(index,
-purpose))``, and re-sample attempt k > 0 of pruning the key ``(index, purpose, k)``, so the
+Each (index, purpose) gets its own stream (``pipeline.core.seeds``), and re-sample attempt
+k > 0 of pruning its own too, so the
 result is identical on any worker, in any order, whatever ``space.count`` is. Purposes are
 independent sub-streams (camera, materials, render seeds, environment, transforms, lights,
 preview), so adding a dimension to a space never changes the values of the others.
@@ -14,6 +14,7 @@ import numpy as np
 from pxr import UsdLux
 from pydantic import BaseModel
 
+from pipeline.core.seeds import Purpose, perturbation_stream
 from schemas.perturbation import (
     CameraSample,
     EnvironmentSample,
@@ -25,8 +26,6 @@ from schemas.perturbation import (
 )
 from schemas.spec import PerturbationSpace, Range
 
-_CAMERA, _MATERIALS, _RENDER, _ENVIRONMENT, _TRANSFORMS, _LIGHTS, _PREVIEW = range(7)
-
 
 def _by_family(union) -> dict[str, type[BaseModel]]:
     """``family`` tag -> sample model of an ``Annotated[A | B | ..., Field(discriminator)]``."""
@@ -37,13 +36,8 @@ _MATERIAL_SAMPLES = _by_family(MaterialSample)
 _ENV_SAMPLES = _by_family(EnvironmentSample)
 
 
-def _stream(space_seed: int, index: int, purpose: int, attempt: int = 0) -> np.random.SeedSequence:
-    key = (index, purpose) if attempt == 0 else (index, purpose, attempt)
-    return np.random.SeedSequence(space_seed, spawn_key=key)
-
-
-def _rng(space: PerturbationSpace, index: int, purpose: int, attempt: int) -> np.random.Generator:
-    return np.random.default_rng(_stream(space.seed, index, purpose, attempt))
+def _rng(space: PerturbationSpace, index: int, purpose: Purpose, attempt: int) -> np.random.Generator:
+    return np.random.default_rng(perturbation_stream(space.seed, index, purpose, attempt))
 
 
 def _weighted_choice(rng: np.random.Generator, weights: list[float]) -> int:
@@ -98,9 +92,9 @@ def sample_perturbation(space: PerturbationSpace, index: int, attempt: int = 0) 
     re-sample). Camera: a box by weight (or weight x volume), origin uniform in it, one hotspot
     uniformly, fov and roll uniform in degrees. Per material slot (sorted by name) a family by
     weight and its parameters; then the environment, prim transforms and lights (sorted)."""
-    camera = _camera(space, _rng(space, index, _CAMERA, attempt))
+    camera = _camera(space, _rng(space, index, Purpose.CAMERA, attempt))
 
-    rng = _rng(space, index, _MATERIALS, attempt)
+    rng = _rng(space, index, Purpose.MATERIALS, attempt)
     materials = {}
     for slot in sorted(space.materials):
         choices = space.materials[slot].choices
@@ -110,7 +104,7 @@ def sample_perturbation(space: PerturbationSpace, index: int, attempt: int = 0) 
     environment = None
     if space.environment is not None:
         env = space.environment
-        rng = _rng(space, index, _ENVIRONMENT, attempt)
+        rng = _rng(space, index, Purpose.ENVIRONMENT, attempt)
         rotation = float(rng.uniform(env.rotation_deg.min, env.rotation_deg.max))
         intensity = float(rng.uniform(env.intensity.min, env.intensity.max))
         if env.choices:
@@ -119,14 +113,14 @@ def sample_perturbation(space: PerturbationSpace, index: int, attempt: int = 0) 
         else:
             environment = SceneEnvironmentSample(rotation_deg=rotation, intensity=intensity)
 
-    rng = _rng(space, index, _TRANSFORMS, attempt)
+    rng = _rng(space, index, Purpose.TRANSFORMS, attempt)
     transforms = {}
     for prim in sorted(space.transforms):
         t = space.transforms[prim]
         transforms[prim] = TransformSample(rotate_deg=float(rng.uniform(t.rotate_deg.min, t.rotate_deg.max)),
                                            translate=_uniform(rng, t.translate_min, t.translate_max))
 
-    rng = _rng(space, index, _LIGHTS, attempt)
+    rng = _rng(space, index, Purpose.LIGHTS, attempt)
     lights = {}
     for prim in sorted(space.lights):
         v = space.lights[prim]
@@ -145,11 +139,12 @@ def sample_perturbation(space: PerturbationSpace, index: int, attempt: int = 0) 
 
 def render_seeds(space_seed: int, index: int, n: int) -> list[int]:
     """``n`` independent 31-bit render seeds for item ``index`` (one per render pass)."""
-    words = _stream(space_seed, index, _RENDER).generate_state(n, dtype=np.uint32)
+    words = perturbation_stream(space_seed, index, Purpose.RENDER).generate_state(n, dtype=np.uint32)
     return [int(w >> 1) for w in words]
 
 
 def preview_seed(space_seed: int, index: int, attempt: int) -> int:
     """31-bit seed of the pruning preview of (index, attempt)."""
-    return int(_stream(space_seed, index, _PREVIEW, attempt).generate_state(1, dtype=np.uint32)[0] >> 1)
+    stream = perturbation_stream(space_seed, index, Purpose.PREVIEW, attempt)
+    return int(stream.generate_state(1, dtype=np.uint32)[0] >> 1)
 

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from pipeline.core.seeds import keyed_seed
 from pipeline.nfor import nfor
 from pipeline.perturb import render_seeds, sample_perturbation
 from pipeline.references.adaptive import adaptive_spp, estimate_rel_mse
@@ -69,7 +70,7 @@ class _Probe:
 
     def halves(self, half_spp: int) -> tuple[dict, dict]:
         """Both halves (name -> (h, w, C)) of ``half_spp`` samples each, from a new seed."""
-        seed = int(np.random.SeedSequence([self.base_seed, self.calls]).generate_state(1)[0] >> 1)
+        seed = keyed_seed(self.base_seed, self.calls)
         self.calls += 1
         result = render_ladder(self.scene, [half_spp], seed)
         a, b = ({k: v[0] for k, v in result.halves[h].items()} for h in ("A", "B"))
