@@ -329,7 +329,7 @@ class StageOptions(StrictModel):
 
 
 class PruningSpec(StrictModel):
-    """Rejection of unusable perturbations (``pipeline.perturb.pruning``); a check whose threshold
+    """Rejection of unusable perturbations (``pipeline.render.pruning``); a check whose threshold
     is null is off. The preview is ``preview_size`` pixels wide at ``preview_spp``."""
 
     max_attempts: int = Field(16, ge=1, description="samples tried per item before failing")

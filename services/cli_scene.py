@@ -96,7 +96,7 @@ def preview(spec: Path = typer.Argument(..., help="perturbation space (YAML/JSON
             columns: int = typer.Option(4, "--columns", min=1, max=32)) -> None:
     """Contact sheet of the first COUNT perturbations of a space (pruned, path traced at low
     spp, tone-mapped, captioned), with the pruning statistics."""
-    from pipeline.perturb.preview import contact_sheet, pruning_totals, render_previews
+    from pipeline.render.preview import contact_sheet, pruning_totals, render_previews
     from pipeline.scenes import SceneError
     from schemas.io import SpecError, load
     from schemas.spec import PerturbationSpace

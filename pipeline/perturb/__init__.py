@@ -1,6 +1,5 @@
-"""Seeded, order-independent sampling of perturbations from a perturbation space, and the
-pruning that rejects unusable ones."""
-from pipeline.perturb.pruning import PruningError, sample_valid_perturbation
+"""Seeded, order-independent sampling of perturbations from a perturbation space (pure: no
+scene, no renderer; pruning against a scene is ``pipeline.render.pruning``)."""
 from pipeline.perturb.sampling import render_seeds, sample_perturbation
 
-__all__ = ["PruningError", "render_seeds", "sample_perturbation", "sample_valid_perturbation"]
+__all__ = ["render_seeds", "sample_perturbation"]

@@ -1,1 +1,2 @@
-"""Rendering: variant selection, the feature integrator and the progressive spp ladder."""
+"""Rendering: the feature integrator, the progressive spp ladder, the render-ready scene, and
+pruning of sampled perturbations against low-spp previews."""

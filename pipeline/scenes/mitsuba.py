@@ -3,7 +3,9 @@
 ``build_scene`` registers what in-place perturbation needs (the converted scene and the base
 state of every slot and of the environment) under a token it sets as the scene's id, so
 ``apply_perturbation(scene, perturbation)`` works on the scene object alone. The registry keeps
-the ``REGISTRY_SIZE`` most recently built scenes.
+every pinned scene (``pin_scene``: the render-ready scene cache of ``pipeline.render.scene``
+pins what it holds and releases what it evicts) and the ``REGISTRY_SIZE`` most recently built
+unpinned ones.
 
 Traverse keys of a built scene (stable: the scene is loaded with ``optimize=False`` and the slot
 BSDFs come first): ``sensor.to_world``, ``sensor.x_fov`` (degrees); per slot, under
@@ -32,7 +34,7 @@ from pipeline.scenes.library import BUILTIN_SCENES, builtin_scene_path
 from pipeline.scenes.slots import SlotState, base_state, slot_bsdf
 from pipeline.scenes.usd import convert_stage
 from pipeline.scenes.usd_stage import open_stage
-from schemas.spec import StageOptions
+from schemas.spec import PerturbationSpace, StageOptions
 
 SCENE_SUFFIXES = (".usd", ".usda", ".usdc")
 REGISTRY_SIZE = 32
@@ -53,6 +55,7 @@ class SceneInfo:
     lit: set[str] = field(default_factory=set)
     env_changed: bool = False
     preview_sensor: object = None
+    pinned: bool = False
 
 
 _REGISTRY: OrderedDict[str, SceneInfo] = OrderedDict()
@@ -87,6 +90,12 @@ def load_scene(ref: str, root: str | Path | None = None,
         raise SceneError(f"scene file {path} not found; {_choices()}")
     return convert_stage(open_stage(path, Path(root) if root is not None else path.parent, options),
                          options)
+
+
+def load_space_scene(space: PerturbationSpace) -> ConvertedScene:
+    """The scene of a perturbation space, opened as the space says (scene, stage options): the
+    one place preview, pruning, references, datasets and evaluation open a space's scene."""
+    return load_scene(space.scene, options=space.stage)
 
 
 def rolled_up(origin, target, up, roll_deg: float) -> np.ndarray:
@@ -182,17 +191,29 @@ def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict)
     token = f"mcdp-scene-{uuid.uuid4().hex}"
     scene.set_id(token)
     _REGISTRY[token] = SceneInfo(conv, states, env)
-    while len(_REGISTRY) > REGISTRY_SIZE:
-        _REGISTRY.popitem(last=False)
+    unpinned = [t for t, info in _REGISTRY.items() if not info.pinned]
+    for old in unpinned[:max(0, len(unpinned) - REGISTRY_SIZE)]:
+        del _REGISTRY[old]
     return scene
+
+
+def pin_scene(scene: mi.Scene) -> None:
+    """Keep ``scene``'s registration however many scenes are built after it (until released)."""
+    scene_info(scene).pinned = True
+
+
+def release_scene(scene: mi.Scene) -> None:
+    """Drop ``scene``'s registration (``apply_perturbation`` no longer accepts it)."""
+    _REGISTRY.pop(scene.id(), None)
 
 
 def scene_info(scene: mi.Scene) -> SceneInfo:
     """The registration of a scene built by ``build_scene``; SceneError for any other scene."""
     info = _REGISTRY.get(scene.id())
     if info is None:
-        raise SceneError("scene was not built by pipeline.scenes.build_scene (or is one of more "
-                         f"than {REGISTRY_SIZE} scenes built since); build it with build_scene")
+        raise SceneError("scene was not built by pipeline.scenes.build_scene (or was released, or is "
+                         f"an unpinned one of more than {REGISTRY_SIZE} scenes built since); build it "
+                         "with build_scene (pipeline.render.scene caches render-ready scenes)")
     return info
 
 

@@ -6,8 +6,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from pipeline.perturb.validate import check_space
 from pipeline.scenes import build_scene, load_scene
+from pipeline.scenes.check import check_space
 from pipeline.scenes.framing import scene_bounds
 from pipeline.scenes.library import BUILTIN_SCENES, builtin_scene_path
 from pipeline.scenes.library.living_room import author_living_room

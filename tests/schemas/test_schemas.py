@@ -199,8 +199,8 @@ def small_scene():
 @given(section=st.sampled_from(["materials", "transforms", "lights"]),
        name=st.text(alphabet="abcdefghijklmnopqrstuvwxyzABC_", min_size=1, max_size=10))
 def test_unknown_slot_prim_or_light_is_refused_naming_it(small_scene, section, name):
-    from pipeline.perturb.validate import check_space
     from pipeline.scenes import SceneError
+    from pipeline.scenes.check import check_space
 
     key = name if section == "materials" else f"/World/{name}"
     if key in ("floor", "/World/Table", "/World/Lamp") or (section == "lights" and key == "/World/Table"):

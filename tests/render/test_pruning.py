@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.perturb import PruningError, sample_perturbation, sample_valid_perturbation
+from pipeline.perturb import sample_perturbation
+from pipeline.render.pruning import PruningError, sample_valid_perturbation
 from pipeline.scenes import SceneError
 from schemas.spec import PerturbationSpace
 

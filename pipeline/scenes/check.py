@@ -2,7 +2,8 @@
 know): material slots, prims, lights and the environment must exist."""
 from __future__ import annotations
 
-from pipeline.scenes import ConvertedScene, SceneError
+from pipeline.scenes.converted import ConvertedScene
+from pipeline.scenes.errors import SceneError
 from schemas.spec import PerturbationSpace
 
 

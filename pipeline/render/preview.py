@@ -9,7 +9,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from pipeline.core.tonemap import to_srgb8
-from pipeline.perturb.pruning import sample_valid_perturbation
+from pipeline.render.pruning import sample_valid_perturbation
 from schemas.perturbation import Perturbation, PruningRecord
 from schemas.spec import PerturbationSpace
 

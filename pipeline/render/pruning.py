@@ -13,8 +13,8 @@ import mitsuba as mi
 import numpy as np
 
 from pipeline.perturb.sampling import preview_seed, sample_perturbation
-from pipeline.perturb.validate import check_space
 from pipeline.scenes import SceneError, apply_perturbation, scene_info
+from pipeline.scenes.check import check_space
 from schemas.perturbation import Perturbation, PruningRecord
 from schemas.spec import PerturbationSpace, PruningSpec
 
