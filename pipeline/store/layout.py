@@ -87,6 +87,11 @@ class DatasetStore:
     def attrs(self) -> dict[str, Any]:
         return dict(self._root.attrs)
 
+    def update_attrs(self, attrs: dict[str, Any]) -> None:
+        """Merge ``attrs`` into the root attributes (one metadata write; the dataset layer records
+        the space list there when spaces are appended)."""
+        self._root.update_attributes(attrs)
+
     def item_indices(self) -> list[int]:
         """Indices of every item group present, complete or not."""
         if "items" not in self._root:
@@ -105,7 +110,7 @@ class DatasetStore:
         return attrs is not None and attrs.get("status") == COMPLETE
 
     def complete_items(self, split: str | None = None) -> list[int]:
-        """Complete items, optionally only those of ``split`` ('train' or 'validation')."""
+        """Complete items, optionally only those of ``split`` ('train', 'validation' or 'test')."""
         out = []
         for i in self.item_indices():
             a = self.item_attrs(i)
