@@ -5,6 +5,7 @@ Units: metres and Mitsuba world axes (Y up) for positions, degrees for angles, l
 in UV units, which are metres for the built-in scenes and for generated (box-projected) UVs."""
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -14,6 +15,8 @@ from schemas.base import StrictModel
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 RGB = Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=3, max_length=3)]
 Weight = Annotated[float, Field(gt=0.0, description="relative probability of this choice")]
+#: File suffixes of USD scenes (anything else is a built-in scene name).
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 PrimPath = Annotated[str, Field(pattern=r"^/[^\s]*$", description="absolute USD prim path")]
 
 
@@ -319,13 +322,22 @@ class LightVariation(StrictModel):
 
 # -- stage options and pruning ------------------------------------------------------------------
 class StageOptions(StrictModel):
-    """How the USD stage is opened: variant selections (prim path -> variant set -> variant), the
-    time code to read time samples at (default: the stage's start, else the earliest sample) and
-    the camera prim to use (default: the first camera)."""
+    """How the USD stage is opened and converted: variant selections (prim path -> variant set ->
+    variant), the time code to read time samples (and skinning) at (default: the stage's start,
+    else the earliest sample), the camera prim (default: the first camera), the purposes rendered
+    besides ``default``, the subdivision level of catmullClark / loop meshes (0: the control cage,
+    with a warning) and the face budget above which a mesh is refined less (or not at all), and
+    the largest texture side kept (larger textures are downsampled; memory)."""
 
     variants: dict[PrimPath, dict[str, str]] = Field(default_factory=dict)
     time_code: float | None = None
     camera: PrimPath | None = None
+    purposes: list[Literal["render", "proxy", "guide"]] = Field(
+        default_factory=lambda: ["render"], description="purposes rendered besides 'default'")
+    subdivision_level: int = Field(1, ge=0, le=4, description="refinement level of subdivision surfaces")
+    subdivision_max_faces: int = Field(
+        1_000_000, ge=1, description="most faces one refined mesh may have (its level is lowered to fit)")
+    max_texture_size: int = Field(2048, ge=16, le=16384, description="longest texture side kept (pixels)")
 
 
 class PruningSpec(StrictModel):
@@ -351,7 +363,11 @@ class PerturbationSpace(StrictModel):
     of (space, seed, index): see ``pipeline.perturb.sampling``."""
 
     kind: Literal["perturbation_space"] = "perturbation_space"
-    scene: str = Field(min_length=1, description="built-in scene name or path to a .usd/.usda file")
+    scene: str = Field(min_length=1, description="built-in scene name or path to a .usd/.usda/.usdc/.usdz "
+                       "file (relative: to the space file's folder)")
+    scene_root: str | None = Field(
+        None, description="folder every layer and asset of the scene must lie under (relative: to the space "
+        "file's folder); default: the scene file's folder")
     stage: StageOptions = StageOptions()
     hotspots: list[Vec3] = Field(min_length=1, description="look-at targets, one chosen uniformly")
     camera_boxes: list[Box] = Field(min_length=1, description="camera position boxes")
@@ -367,7 +383,6 @@ class PerturbationSpace(StrictModel):
     transforms: dict[PrimPath, PrimTransform] = Field(default_factory=dict)
     lights: dict[PrimPath, LightVariation] = Field(default_factory=dict)
     pruning: PruningSpec = PruningSpec()
-    count: int = Field(8, ge=1, description="number of perturbations (dataset items)")
     seed: int = Field(0, ge=0)
 
     @field_validator("up")
@@ -376,6 +391,17 @@ class PerturbationSpace(StrictModel):
         if sum(c * c for c in v) < 1e-12:
             raise ValueError("up must be a non-zero vector")
         return v
+
+    def anchored(self, folder: str | Path) -> PerturbationSpace:
+        """This space with a relative USD-file ``scene`` and a relative ``scene_root`` made
+        absolute against ``folder`` (the space file's folder; ``schemas.io.load`` calls this)."""
+        def absolute(value: str) -> str:
+            path = Path(value).expanduser()
+            return str(path if path.is_absolute() else (Path(folder) / path).absolute())
+
+        scene = absolute(self.scene) if Path(self.scene).suffix.lower() in USD_SUFFIXES else self.scene
+        root = None if self.scene_root is None else absolute(self.scene_root)
+        return self.model_copy(update={"scene": scene, "scene_root": root})
 
     @model_validator(mode="after")
     def _volumes(self) -> PerturbationSpace:
