@@ -5,6 +5,7 @@ Units: metres and Mitsuba world axes (Y up) for positions, degrees for angles, l
 in UV units, which are metres for the built-in scenes and for generated (box-projected) UVs."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -397,7 +398,7 @@ class PerturbationSpace(StrictModel):
         absolute against ``folder`` (the space file's folder; ``schemas.io.load`` calls this)."""
         def absolute(value: str) -> str:
             path = Path(value).expanduser()
-            return str(path if path.is_absolute() else (Path(folder) / path).absolute())
+            return os.path.normpath(path if path.is_absolute() else Path(folder).absolute() / path)
 
         scene = absolute(self.scene) if Path(self.scene).suffix.lower() in USD_SUFFIXES else self.scene
         root = None if self.scene_root is None else absolute(self.scene_root)
