@@ -10,9 +10,10 @@ from pipeline.store.item import (
     unpack_half,
 )
 from pipeline.store.layout import (
+    COMPLETE,
     DatasetStore,
     StoreError,
 )
 
-__all__ = ["FEATURE_CHANNELS", "PACKED_WIDTH", "DatasetStore", "Item", "StoreError", "buffer_names",
+__all__ = ["COMPLETE", "FEATURE_CHANNELS", "PACKED_WIDTH", "DatasetStore", "Item", "StoreError", "buffer_names",
            "buffer_slices", "pack_half", "packed_channels", "unpack_half"]
