@@ -19,6 +19,10 @@ Weight = Annotated[float, Field(gt=0.0, description="relative probability of thi
 #: File suffixes of USD scenes (anything else is a built-in scene name).
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 PrimPath = Annotated[str, Field(pattern=r"^/[^\s]*$", description="absolute USD prim path")]
+#: Closest a camera may be to the hotspot it looks at (metres).
+MIN_VIEW_DISTANCE_M = 1e-3
+#: Most samples pruning may try per item (each renders a small preview).
+MAX_ATTEMPTS = 10_000
 
 
 class Range(StrictModel):
@@ -345,7 +349,7 @@ class PruningSpec(StrictModel):
     """Rejection of unusable perturbations (``pipeline.render.pruning``); a check whose threshold
     is null is off. The preview is ``preview_size`` pixels wide at ``preview_spp``."""
 
-    max_attempts: int = Field(16, ge=1, description="samples tried per item before failing")
+    max_attempts: int = Field(16, ge=1, le=MAX_ATTEMPTS, description="samples tried per item before failing")
     min_distance_m: float | None = Field(0.1, ge=0.0, description="closest geometry to the camera")
     probe_rays: int = Field(64, ge=8, le=4096, description="rays cast around the camera")
     hotspot_radius_m: float | None = Field(
@@ -357,6 +361,10 @@ class PruningSpec(StrictModel):
         0.5, ge=0.0, le=1.0, description="largest share of preview pixels with luminance >= 1")
     preview_size: int = Field(24, ge=4, le=256)
     preview_spp: int = Field(4, ge=1, le=256)
+
+
+def _cross(a: list[float], b: list[float]) -> list[float]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 class PerturbationSpace(StrictModel):
@@ -392,6 +400,22 @@ class PerturbationSpace(StrictModel):
         if sum(c * c for c in v) < 1e-12:
             raise ValueError("up must be a non-zero vector")
         return v
+
+    @model_validator(mode="after")
+    def _views(self) -> PerturbationSpace:
+        """No box whose every camera sits at a hotspot, or sees it straight along ``up``."""
+        up2 = sum(c * c for c in self.up)
+        for j, box in enumerate(self.camera_boxes):
+            corners = [[(box.min, box.max)[k >> a & 1][a] for a in range(3)] for k in range(8)]
+            for i, hotspot in enumerate(self.hotspots):
+                ds = [[h - c for h, c in zip(hotspot, corner)] for corner in corners]
+                if all(sum(c * c for c in d) < MIN_VIEW_DISTANCE_M**2 for d in ds):
+                    raise ValueError(f"every camera of camera_boxes.{j} is within {MIN_VIEW_DISTANCE_M} m of "
+                                     f"hotspots.{i}: it has no view direction; move the box or the hotspot")
+                if all(sum(c * c for c in _cross(d, self.up)) <= 1e-12 * sum(c * c for c in d) * up2 for d in ds):
+                    raise ValueError(f"every camera of camera_boxes.{j} sees hotspots.{i} straight along up "
+                                     f"{self.up}: its roll is undefined; widen or move the box, or change up")
+        return self
 
     def anchored(self, folder: str | Path) -> PerturbationSpace:
         """This space with a relative USD-file ``scene`` and a relative ``scene_root`` made
