@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pipeline.dataset.plan import planned_count
 from pipeline.store import DatasetStore, StoreError
 from pipeline.train.loop import CHECKPOINT_NAME
 
@@ -19,9 +20,8 @@ def newest_model(work_dir: str) -> str | None:
 
 
 def is_complete(store: DatasetStore) -> bool:
-    """Every item the store's dataset plans (train_count + validation_count) is complete."""
-    planned = store.attrs.get("dataset", {})
-    n = planned.get("train_count", 0) + planned.get("validation_count", 0)
+    """Every item the store's spaces plan is complete."""
+    n = planned_count(store.attrs)
     return n > 0 and len(store.complete_items()) >= n
 
 

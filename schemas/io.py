@@ -61,12 +61,21 @@ def parse(data: dict[str, Any], source: str, expect: type[BaseModel] | None = No
 
 
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
-    """Load and validate a spec/config file; relative space paths in a run config resolve
-    against the config's directory."""
+    """Load and validate a spec/config file; relative space paths in a run config, and a
+    space's relative ``scene`` / ``scene_root``, resolve against the file's directory."""
     model = parse(load_document(path), str(path), expect)
-    if isinstance(model, RunConfig) and isinstance(model.dataset.space, str):
-        space_path = Path(model.dataset.space)
-        if not space_path.is_absolute():
-            space_path = Path(path).parent / space_path
-        model.dataset.space = load(space_path, PerturbationSpace)
+    if isinstance(model, PerturbationSpace):
+        model = model.anchored(Path(path).parent)
+    if isinstance(model, RunConfig):
+        for n, entry in enumerate(model.dataset.spaces):
+            if isinstance(entry.space, PerturbationSpace):
+                entry.space = entry.space.anchored(Path(path).parent)
+            if isinstance(entry.space, str):
+                space_path = Path(entry.space)
+                if not space_path.is_absolute():
+                    space_path = Path(path).parent / space_path
+                try:
+                    entry.space = load(space_path, PerturbationSpace)
+                except SpecError as exc:
+                    raise SpecError(f"{path}: dataset.spaces.{n}.space: {exc}") from None
     return model

@@ -1,7 +1,7 @@
 """Run configuration: dataset, patches, training and evaluation sections of one pipeline run."""
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -10,14 +10,61 @@ from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
 
-class DatasetConfig(StrictModel):
-    """Items 0..train_count-1 are training items (NFOR/path-traced references at
-    ``render.reference_spp``); the following ``validation_count`` are held out for evaluation."""
+Split = Literal["train", "validation", "test"]
+#: The splits, in the order a space's items are numbered: ``train`` items make patches,
+#: ``validation`` items drive early stopping, the best checkpoint and model-size selection,
+#: ``test`` items are only ever reported on.
+SPLITS: tuple[Split, ...] = ("train", "validation", "test")
+#: Most items one space may contribute per split (a dataset item is minutes of rendering).
+MAX_ITEMS = 10_000
 
-    space: PerturbationSpace | str = Field(description="inline space, or path to a space YAML/JSON")
+
+class SpaceItems(StrictModel):
+    """One perturbation space of a dataset and how many items of each split it contributes."""
+
+    space: PerturbationSpace | str = Field(description="inline space, or path to a space YAML/JSON "
+                                                       "(relative to the config file)")
+    train_count: int = Field(6, ge=0, le=MAX_ITEMS, description="training items (patches come from these)")
+    validation_count: int = Field(1, ge=0, le=MAX_ITEMS,
+                                  description="validation items (early stopping, best checkpoint, model selection)")
+    test_count: int = Field(2, ge=0, le=MAX_ITEMS, description="test items (reported on, never selected on)")
+
+    @model_validator(mode="after")
+    def _some(self) -> SpaceItems:
+        if self.total == 0:
+            raise ValueError("a space must contribute at least one item (train_count, validation_count, test_count)")
+        return self
+
+    @property
+    def total(self) -> int:
+        return self.train_count + self.validation_count + self.test_count
+
+    def count(self, split: Split) -> int:
+        return getattr(self, f"{split}_count")
+
+
+class DatasetConfig(StrictModel):
+    """The items of every space in ``spaces``, numbered space by space in list order and, within a
+    space, train items first, then validation, then test. Appending a space keeps every existing
+    item's index (a finished dataset then renders only the new items). ``space`` plus the counts
+    is shorthand for a one-space list."""
+
+    spaces: list[SpaceItems] = Field(min_length=1, max_length=256)
     render: RenderSettings = RenderSettings()
-    train_count: int = Field(6, ge=1)
-    validation_count: int = Field(2, ge=1)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "space" in data:
+            if "spaces" in data:
+                raise ValueError("give either space (one scene, with its counts) or spaces (a list), not both")
+            data = dict(data)
+            data["spaces"] = [{k: data.pop(k) for k in ("space", *(f"{s}_count" for s in SPLITS)) if k in data}]
+        return data
+
+    def count(self, split: Split) -> int:
+        """Items of ``split`` over every space."""
+        return sum(entry.count(split) for entry in self.spaces)
 
 
 class PatchConfig(StrictModel):
@@ -117,22 +164,20 @@ class FlipConfig(StrictModel):
 
 
 class StabilityConfig(StrictModel):
-    """The stress suite: the first validation item, corrupted with seeded faults, plus one item
-    rendered from a scene (or, with one built-in scene, an appearance) held out of training."""
+    """The stress suite: the first test item, corrupted with seeded faults, plus (``held_out``)
+    the first item of the evaluation's first held-out space, every method judged on each
+    (``schemas.report.StabilityRow``)."""
 
     enabled: bool = True
     spp: int = Field(8, ge=2, description="total spp of the corrupted inputs (nearest available is used)")
     seed: int = Field(0, ge=0)
-    held_out_space: str | None = Field(
-        None, description="perturbation space (YAML/JSON) of the held-out scene; default: another built-in "
-                          "scene, else the training space with every material metal")
-    held_out_reference_spp: int = Field(256, ge=1)
+    held_out: bool = Field(True, description="add the held-out scene's first item as a case")
 
 
 class ModelSweepConfig(StrictModel):
     """Models of every (blocks, channels, kernel size) in the grid, trained on the run's patches with
-    the run's training settings but ``steps``; per scene the smallest (FLOPs) within ``tolerance``
-    of the best validation relMSE is chosen."""
+    the run's training settings but ``steps``; per scene (and over all scenes) the smallest
+    (FLOPs) within ``tolerance`` of the best validation relMSE is chosen, on validation items."""
 
     enabled: bool = False
     blocks: list[int] = Field([1, 2], min_length=1)
@@ -143,9 +188,15 @@ class ModelSweepConfig(StrictModel):
 
 
 class EvaluationConfig(StrictModel):
+    """Every selected method on the store's test items (and on held-out items), scored against
+    their references; the stability suite; the model-size sweep (selected on validation items)."""
+
     strip_spp: int | None = Field(None, description="total spp shown in image strips (default: every spp)")
-    timing_repeats: int = Field(3, ge=1, description="timed runs per input, after one warm-up per method")
-    timing_budget_s: float = Field(1.0, ge=0, description="stop timing an input after this many seconds "
+    timing_size: int | None = Field(256, ge=16, le=4096,
+                                    description="side in pixels of the input every method is timed on (the first "
+                                                "test item tiled); None: the items' own size")
+    timing_repeats: int = Field(3, ge=1, description="timed runs per method (median), within timing_budget_s")
+    timing_budget_s: float = Field(1.0, ge=0, description="stop timing a method after this many seconds "
                                                           "(at least one timed run)")
     methods: list[str] = Field(["*", "!nfor"], min_length=1,
                                description="glob patterns of method names (models included), in order; '!' "
@@ -159,6 +210,12 @@ class EvaluationConfig(StrictModel):
     trim: float = Field(0.001, ge=0, lt=0.5, description="fraction of per-pixel errors dropped at each end")
     flip: FlipConfig = FlipConfig()
     crop_size: int = Field(32, ge=8, description="side of the image crops in the report")
+    held_out_spaces: list[str] | None = Field(
+        None, description="perturbation spaces (YAML/JSON; relative: to the config file, else to configs/) of "
+                          "scenes never trained on, evaluated beside the test items and used by the stability "
+                          "suite; None: perturbations/reading_room.yaml when shipped, else another built-in scene "
+                          "than the dataset's; []: none")
+    held_out_count: int = Field(1, ge=1, le=64, description="items rendered per held-out space")
     stability: StabilityConfig = StabilityConfig()
     model_sweep: ModelSweepConfig = ModelSweepConfig()
 

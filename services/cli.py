@@ -84,8 +84,13 @@ def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_conf
 
 
 @app.command()
-def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)")) -> None:
-    """Show a store's items, spp ladder, buffers, completeness and non-finite counts."""
+def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)"),
+            items: bool = typer.Option(False, "--items", help="also list every item")) -> None:
+    """Show a store's items by scene and split (complete of planned, pruning attempts and
+    rejections by reason, render time and the references' share of it), its spp ladder,
+    buffers and non-finite counts."""
+    from pipeline.dataset.plan import planned_count
+    from pipeline.dataset.summary import summarize
     from pipeline.store import DatasetStore, StoreError, buffer_names
 
     try:
@@ -93,28 +98,29 @@ def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)
     except StoreError as exc:
         _fail(str(exc))
     attrs = ds.attrs
-    err.print(f"[bold]{store}[/]  scene={attrs.get('scene')}  resolution={attrs.get('resolution')}  "
+    err.print(f"[bold]{store}[/]  scenes={attrs.get('scenes')}  resolution={attrs.get('resolution')}  "
               f"ladder (spp per half)={attrs.get('ladder')}  variant={attrs.get('variant')}")
     err.print(f"buffers per half: {', '.join(buffer_names())}; reference/color")
-    table = Table("item", "split", "status", "reference", "non-finite", "render s")
-    indices = ds.item_indices()
-    complete = 0
-    nonfinite_total = 0
-    for i in indices:
-        a = ds.item_attrs(i) or {}
-        status = a.get("status", "incomplete")
-        complete += status == "complete"
-        nf = sum((a.get("nonfinite") or {}).values())
-        nonfinite_total += nf
-        ref = a.get("reference") or {}
-        t = a.get("timings_s") or {}
-        table.add_row(str(i), a.get("split", "?"), status, f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}",
-                      str(nf), f"{sum(t.values()):.2f}" if t else "-")
+    groups = summarize(ds)
+    table = Table("scene", "split", "complete", "attempts", "rejections", "non-finite", "render s", "reference share")
+    for g in groups:
+        rejected = ", ".join(f"{k} {v}" for k, v in g.rejections.most_common()) or "-"
+        table.add_row(g.scene, g.split, f"{g.complete}/{g.planned}", str(g.attempts), rejected, str(g.nonfinite),
+                      f"{g.ladder_s + g.reference_s:.1f}", f"{g.reference_share:.0%}")
     err.print(table)
-    planned = attrs.get("dataset", {})
-    n_planned = planned.get("train_count", 0) + planned.get("validation_count", 0)
-    print(json.dumps({"store": str(store), "items": len(indices), "complete": complete,
-                      "planned": n_planned, "nonfinite": nonfinite_total, "ladder": attrs.get("ladder")}))
+    if items:
+        listing = Table("item", "scene", "split", "status", "attempts", "reference", "non-finite", "render s")
+        for i in ds.item_indices():
+            a = ds.item_attrs(i) or {}
+            ref, t = a.get("reference") or {}, a.get("timings_s") or {}
+            listing.add_row(str(i), str(a.get("scene", "?")), str(a.get("split", "?")), a.get("status", "incomplete"),
+                            str((a.get("pruning") or {}).get("attempts", "-")),
+                            f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}",
+                            str(sum((a.get("nonfinite") or {}).values())), f"{sum(t.values()):.2f}" if t else "-")
+        err.print(listing)
+    print(json.dumps({"store": str(store), "items": len(ds.item_indices()), "complete": sum(g.complete for g in groups),
+                      "planned": planned_count(attrs), "nonfinite": sum(g.nonfinite for g in groups),
+                      "ladder": attrs.get("ladder"), "groups": [g.to_dict() for g in groups]}))
 
 
 @app.command()

@@ -17,16 +17,16 @@ DEFAULT_THRESHOLD = 1e-3
 
 
 def _targets(model, spec: Path):
-    """(space, render settings, [(index, split)]) of a perturbation space or run config."""
-    from pipeline.dataset import plan_items
-    from schemas.render import RenderSettings
-    from schemas.run import RunConfig
+    """(render settings, [(space, dataset index, index in the space, split)]) of every item of a
+    run config's dataset, or of a bare perturbation space's default dataset (as `mcdp submit`
+    runs it)."""
+    from pipeline.dataset import plan_items, space_of
+    from schemas.run import DatasetConfig, RunConfig
     from schemas.spec import PerturbationSpace
 
-    if isinstance(model, PerturbationSpace):
-        return model, RenderSettings(), [(i, "train") for i in range(model.count)]
-    if isinstance(model, RunConfig):
-        return model.dataset.space, model.dataset.render, plan_items(model.dataset)
+    if isinstance(model, PerturbationSpace | RunConfig):
+        cfg = model.dataset if isinstance(model, RunConfig) else DatasetConfig(space=model)
+        return cfg.render, [(space_of(cfg, it.space), it.index, it.local, it.split) for it in plan_items(cfg)]
     fail(f"{spec}: kind: needs a perturbation_space or run_config (got {model.kind})")
 
 
@@ -49,22 +49,31 @@ def register(app: typer.Typer) -> None:
         full size."""
         from pipeline.references import plan_references
 
-        space, render, targets = _targets(load_spec(spec), spec)
+        render, targets = _targets(load_spec(spec), spec)
         settings = render.reference
         threshold = threshold or settings.rel_mse_threshold or DEFAULT_THRESHOLD
         max_spp = max_spp or settings.max_spp
         probe = probe_resolution or settings.probe_resolution
-        plans = plan_references(space, render, threshold, max_spp, probe, targets[:items])
-        table = Table("item", "split", "kind", "spp", "est. relMSE", "converged", "Msamples", "est. s", "probe s",
-                      title=f"{space.scene} at {render.width}x{render.height}, probes {probe} px wide, "
-                            f"threshold {threshold:g}, cap {max_spp}")
-        for p in plans:
-            table.add_row(str(p.item), p.split, p.kind, str(p.spp), f"{p.rel_mse:.2e}", "yes" if p.converged else "NO",
-                          f"{p.samples / 1e6:.2f}", f"{p.seconds:.1f}", f"{p.probe_seconds:.1f}")
+        targets = targets[:items]
+        plans = plan_references(targets, render, threshold, max_spp, probe)
+        scenes = [space.scene for space, *_ in targets]
+        table = Table("item", "scene", "split", "kind", "spp", "est. relMSE", "converged", "Msamples", "est. s",
+                      "ref. share", "probe s",
+                      title=f"{render.width}x{render.height}, probes {probe} px wide, threshold {threshold:g}, "
+                            f"cap {max_spp}")
+        for scene, p in zip(scenes, plans):
+            table.add_row(str(p.item), scene, p.split, p.kind, str(p.spp), f"{p.rel_mse:.2e}",
+                          "yes" if p.converged else "NO", f"{p.samples / 1e6:.2f}", f"{p.seconds:.1f}",
+                          f"{p.reference_share:.0%}", f"{p.probe_seconds:.1f}")
         err.print(table)
-        print(json.dumps({"spec": str(spec), "scene": space.scene, "threshold": threshold, "max_spp": max_spp,
-                          "probe_resolution": probe, "items": [p.to_dict() for p in plans],
-                          "total_samples": sum(p.samples for p in plans),
-                          "total_seconds": round(sum(p.seconds for p in plans), 3)}))
+        reference_s = sum(p.seconds for p in plans)
+        total_s = reference_s + sum(p.ladder_seconds for p in plans)
+        share = reference_s / total_s if total_s > 0 else 0.0
+        err.print(f"references take an estimated {share:.0%} of the render time ({reference_s:.0f} of {total_s:.0f} s)")
+        rows = [{**p.to_dict(), "scene": sc} for sc, p in zip(scenes, plans)]
+        print(json.dumps({"spec": str(spec), "scenes": sorted(set(scenes)), "threshold": threshold, "max_spp": max_spp,
+                          "probe_resolution": probe, "items": rows,
+                          "total_samples": sum(p.samples for p in plans), "total_seconds": round(total_s, 3),
+                          "reference_seconds": round(reference_s, 3), "reference_share": round(share, 4)}))
 
     app.add_typer(group, name="references")

@@ -13,6 +13,7 @@ os.environ.setdefault("PREFECT_HOME", _PREFECT_HOME)
 os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
 os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
 os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
+os.environ.setdefault("MCDP_RENDER_WORKERS", "1")  # tests render in-process unless one asks for workers
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -36,8 +37,9 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def tiny_config(work_dir: str | Path, name: str = "tiny"):
-    """The quickstart run config shrunk for tests: 32x32, ladder 1..8, 3 train + 2 validation,
-    30 training steps, a two-model size sweep of 10 steps each."""
+    """The quickstart run config shrunk for tests: 32x32, ladder 1..8, 3 train + 1 validation +
+    1 test item with fixed 256-spp path-traced references, 30 training steps, a two-model size
+    sweep of 10 steps each."""
     from schemas.io import load
 
     cfg = load(REPO / "configs" / "quickstart.yaml")
@@ -45,9 +47,11 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     cfg.work_dir = str(work_dir)
     cfg.dataset.render.width = cfg.dataset.render.height = 32
     cfg.dataset.render.spp_ladder = [1, 2, 4, 8]
-    cfg.dataset.render.reference_spp = 256
-    cfg.dataset.train_count = 3
-    cfg.dataset.validation_count = 2
+    cfg.dataset.render.reference_spp = 256  # fixed, traced in the ladder launch: cheap
+    cfg.dataset.render.reference = cfg.dataset.render.reference.model_copy(
+        update={"kind": "path_traced", "rel_mse_threshold": None})
+    items = cfg.dataset.spaces[0]
+    items.train_count, items.validation_count, items.test_count = 3, 1, 1
     cfg.patches.size = 16
     cfg.patches.per_item = 8
     cfg.training.steps = 30

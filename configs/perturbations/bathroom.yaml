@@ -45,5 +45,4 @@ lights:
 pruning:
   min_distance_m: 0.15
   hotspot_radius_m: 0.3
-count: 8
 seed: 2

@@ -34,5 +34,4 @@ lights:
   /World/Sun: {intensity_scale: {min: 0.4, max: 1.5}, temperature_k: {min: 4500.0, max: 6500.0}}
 pruning:
   hotspot_radius_m: 0.6
-count: 8
 seed: 4

@@ -49,5 +49,4 @@ lights:
 pruning:
   min_distance_m: 0.05
   hotspot_radius_m: 0.12
-count: 8
 seed: 5

@@ -45,5 +45,4 @@ lights:
   /World/CeilingLight: {intensity_scale: {min: 0.5, max: 1.5}}
 pruning:
   hotspot_radius_m: 0.3
-count: 8
 seed: 3

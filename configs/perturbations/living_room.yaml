@@ -37,5 +37,4 @@ lights:
   /World/CeilingLight: {intensity_scale: {min: 0.6, max: 1.6}, temperature_k: {min: 2700.0, max: 6500.0}}
 pruning:
   hotspot_radius_m: 0.4   # the pouf and sphere hotspots lie inside their objects
-count: 8
 seed: 1

@@ -1,46 +1,35 @@
-"""Compose sampling, scenes, rendering and the store into dataset items.
+"""Compose sampling, pruning, scenes, rendering and the store into dataset items.
 
-Items 0..train_count-1 are training items, the next validation_count validation items. Each item
-is rendered by one call of ``render_item`` and written whole, so any worker may render any item,
-in any order, again after a crash, with identical results.
+Each item is rendered by one call of ``render_item`` and written whole, so any worker may render
+any item, in any order, again after a crash, with identical results: its perturbation is the
+first of the space's samples for its local number that passes the space's pruning rules (the
+attempt number and the rejections are recorded with it).
 """
 from __future__ import annotations
 
-import hashlib
-import json
-import threading
+from collections.abc import Callable, Iterable, Iterator
 from importlib import metadata
 
 from pipeline.core import progress
 from pipeline.core.variant import select_variant
-from pipeline.perturb import render_seeds, sample_perturbation
+from pipeline.dataset.plan import (
+    PlannedItem,
+    plan_items,
+    render_fingerprint,
+    space_fingerprint,
+    space_of,
+    space_records,
+)
+from pipeline.perturb import render_seeds
 from pipeline.references.item import inline_reference_spp, render_item_reference
 from pipeline.render.ladder import render_ladder
-from pipeline.store import DatasetStore
-from schemas.run import DatasetConfig
-from schemas.spec import PerturbationSpace
+from pipeline.render.pruning import sample_valid_perturbation
+from pipeline.render.scene import RENDER_LOCK, render_scene
+from pipeline.store import DatasetStore, StoreError
+from schemas.run import SPLITS, DatasetConfig
 
-#: Mitsuba scenes are not thread-safe to re-parameterise: one render at a time per process.
-RENDER_LOCK = threading.Lock()
-_SCENE_CACHE: dict[tuple, tuple] = {}
-
-
-def _space(cfg: DatasetConfig) -> PerturbationSpace:
-    if not isinstance(cfg.space, PerturbationSpace):
-        raise TypeError("DatasetConfig.space must be loaded (schemas.io.load resolves paths)")
-    return cfg.space
-
-
-def fingerprint(cfg: DatasetConfig) -> str:
-    """Hash of everything that determines the store's contents."""
-    doc = cfg.model_dump(mode="json")
-    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def plan_items(cfg: DatasetConfig) -> list[tuple[int, str]]:
-    """(index, split) of every item of the dataset."""
-    n_train = cfg.train_count
-    return [(i, "train" if i < n_train else "validation") for i in range(n_train + cfg.validation_count)]
+#: Runs ``render_item`` for each of the items given, yielding as each one is done (any order).
+ItemRunner = Callable[[str, DatasetConfig, list[PlannedItem]], Iterable[object]]
 
 
 def _versions() -> dict[str, str]:
@@ -53,66 +42,72 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _check_spaces(path: str, stored: list[dict], wanted: list[dict]) -> None:
+    """StoreError unless the store's spaces are the first of ``wanted``, unchanged."""
+    for k, (old, new) in enumerate(zip(stored, wanted)):
+        if old != new:
+            raise StoreError(
+                f"store {path!r} holds items of another space at dataset.spaces.{k} ({old['scene']}, fingerprint "
+                f"{old['fingerprint']}, counts {[old[f'{s}_count'] for s in SPLITS]}) than the config gives "
+                f"({new['scene']}, {new['fingerprint']}, {[new[f'{s}_count'] for s in SPLITS]}); a store only grows "
+                "by appending spaces: restore that entry, or render into another store (another run name)")
+    if len(wanted) < len(stored):
+        raise StoreError(f"store {path!r} holds {len(stored)} spaces, the config gives {len(wanted)}; a store only "
+                         "grows by appending spaces: list them all again, or render into another store")
+
+
 def open_store(path: str, cfg: DatasetConfig) -> DatasetStore:
-    """Create the store for ``cfg`` at ``path`` or reopen it (same fingerprint only)."""
-    space = _space(cfg)
-    return DatasetStore.create(path, {
-        "fingerprint": fingerprint(cfg),
-        "scene": space.scene,
-        "dataset": cfg.model_dump(mode="json"),
+    """Create the store for ``cfg`` at ``path``, or reopen one made with the same render settings
+    whose spaces are the first of ``cfg.spaces`` (appended spaces are recorded)."""
+    spaces = space_records(cfg)
+    store = DatasetStore.create(path, {
+        "fingerprint": render_fingerprint(cfg),
+        "render": cfg.render.model_dump(mode="json"),
         "ladder": list(cfg.render.spp_ladder),
         "resolution": [cfg.render.height, cfg.render.width],
         "variant": select_variant(),
         "versions": _versions(),
+        "spaces": [],
     })
+    _check_spaces(path, list(store.attrs.get("spaces", [])), spaces)
+    if store.attrs.get("spaces") != spaces:
+        store.update_attrs({"spaces": spaces, "scenes": sorted({s["scene"] for s in spaces}),
+                            "dataset": cfg.model_dump(mode="json")})
+    return store
 
 
-def missing_items(store: DatasetStore, cfg: DatasetConfig) -> list[tuple[int, str]]:
+def missing_items(store: DatasetStore, cfg: DatasetConfig) -> list[PlannedItem]:
+    """Planned items the store does not hold complete."""
     done = set(store.complete_items())
-    return [(i, s) for i, s in plan_items(cfg) if i not in done]
+    return [item for item in plan_items(cfg) if item.index not in done]
 
 
-def _scene_for(space: PerturbationSpace, cfg: DatasetConfig):
-    from pipeline.render.channels import INTEGRATOR_NAME
-    from pipeline.render.integrator import register
-    from pipeline.scenes import build_scene, load_scene
-
-    key = (space.scene, cfg.render.width, cfg.render.height, cfg.render.max_depth)
-    if key not in _SCENE_CACHE:
-        select_variant()
-        register()
-        conv = load_scene(space.scene)
-        scene = build_scene(conv, cfg.render.width, cfg.render.height,
-                            {"type": INTEGRATOR_NAME, "max_depth": cfg.render.max_depth})
-        _SCENE_CACHE[key] = (scene, conv)
-    return _SCENE_CACHE[key]
-
-
-def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> dict:
-    """Render item ``index`` (both halves over the ladder, and its reference as
-    ``cfg.render.reference`` asks: path traced at a fixed or adaptive spp, or NFOR-style for
-    training items) into the store. A complete item is left as it is. Returns its attrs."""
-    from pipeline.scenes import apply_perturbation
-
+def render_item(store_path: str, cfg: DatasetConfig, item: PlannedItem) -> dict:
+    """Render ``item`` (both halves over the ladder, and its reference as ``cfg.render.reference``
+    asks: path traced at a fixed or adaptive spp, or NFOR-style for training items) into the
+    store. A complete item is left as it is. Returns its attrs."""
     store = DatasetStore(store_path)
-    if store.is_complete(index):
-        return store.item_attrs(index) or {}
-    space = _space(cfg)
-    pert = sample_perturbation(space, index)
+    if store.is_complete(item.index):
+        return store.item_attrs(item.index) or {}
+    space = space_of(cfg, item.space)
     ladder = list(cfg.render.spp_ladder)
-    seed_ladder, seed_ref = render_seeds(space.seed, index, 2)
+    seed_ladder, seed_ref = render_seeds(space.seed, item.local, 2)
     with RENDER_LOCK:
-        scene, _ = _scene_for(space, cfg)
-        apply_perturbation(scene, pert)
-        inline_spp = inline_reference_spp(cfg.render, split)
+        scene, conv = render_scene(space, cfg.render)
+        pert, pruning = sample_valid_perturbation(space, item.local, scene)
+        inline_spp = inline_reference_spp(cfg.render, item.split)
         result = render_ladder(scene, ladder, seed_ladder, inline_spp)
         inline = (result.reference, result.nonfinite.pop("reference", 0)) if inline_spp else None
-        ref = render_item_reference(scene, space, cfg.render, index, split, seed_ref, inline)
+        ref = render_item_reference(scene, space, cfg.render, pert, item.split, seed_ref, inline)
     attrs = {
-        "index": index,
-        "split": split,
+        "index": item.index,
+        "split": item.split,
         "scene": space.scene,
+        "space": item.space,
+        "space_fingerprint": space_fingerprint(space),
+        "local_index": item.local,
         "perturbation": pert.model_dump(mode="json"),
+        "pruning": pruning.model_dump(mode="json"),
         "ladder": ladder,
         "seeds": {"ladder": seed_ladder, "reference": seed_ref},
         "reference": ref.attrs,
@@ -120,19 +115,29 @@ def render_item(store_path: str, cfg: DatasetConfig, index: int, split: str) -> 
         "timings_s": {"ladder": round(result.seconds, 4), "reference": round(ref.seconds, 4)},
         "variant": select_variant(),
     }
-    store.write_item(index, result.packed, ref.image, attrs)
+    stage = getattr(conv, "stage_record", None)
+    if stage:
+        attrs["stage"] = stage
+    store.write_item(item.index, result.packed, ref.image, attrs)
     return attrs
 
 
-def build_dataset(path: str, cfg: DatasetConfig) -> str:
-    """Render every missing item of ``cfg`` into the store at ``path``, serially; resumes."""
+def serial(store_path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Iterator[dict]:
+    """Render the items one after another in this process."""
+    for item in items:
+        yield render_item(store_path, cfg, item)
+
+
+def build_dataset(path: str, cfg: DatasetConfig, run: ItemRunner = serial) -> str:
+    """Render every missing item of ``cfg`` into the store at ``path`` with ``run`` (default: one
+    after another here; the generate-dataset flow passes Prefect tasks); resumes. Emits
+    ``render`` progress events."""
     store = open_store(path, cfg)
     todo = missing_items(store, cfg)
     total = len(plan_items(cfg))
     done = total - len(todo)
     progress.emit("render", done, total)
-    for index, split in todo:
-        render_item(path, cfg, index, split)
+    for _ in run(path, cfg, todo):
         done += 1
         progress.emit("render", done, total)
     return path

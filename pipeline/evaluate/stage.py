@@ -1,94 +1,157 @@
-"""The evaluation stage: the store's held-out items, every selected method (noisy input, baselines,
-OIDN, trained models) at every total spp, the stability suite and the model-size sweep, written
-as an HTML + JSON report."""
+"""The evaluation stage. ``evaluate_store`` only scores: every selected method (noisy input,
+baselines, OIDN, trained models) on the store's test items and the held-out items at every total
+spp, the stability suite, timing at a stated size, and the model-size sweep's checkpoints on
+validation items (selection) and test items (reported); written as an HTML + JSON report. The
+held-out items and the sweep's checkpoints are made beforehand: by their own tasks in the
+evaluate-model flow, or one after another here by ``prepare_and_evaluate``."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from pipeline.core import progress
+from pipeline.dataset import build_dataset
 from pipeline.evaluate.catalog import Entry, available, select
-from pipeline.evaluate.heldout import held_out_space, render_held_out
+from pipeline.evaluate.floor import noise_floor
+from pipeline.evaluate.heldout import held_out_dataset, held_out_spaces, held_out_store_path
 from pipeline.evaluate.host import host_description, torch_threads
+from pipeline.evaluate.identical import IdenticalOutputs
+from pipeline.evaluate.methods import method_inputs
 from pipeline.evaluate.report import write_report
-from pipeline.evaluate.run import evaluate
+from pipeline.evaluate.run import aggregate, evaluate, scene_of
 from pipeline.evaluate.selection import select_smallest
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import StressCase, item_case, nearest_spp, stress_cases
-from pipeline.evaluate.sweep import sweep_models
+from pipeline.evaluate.sweep import score_sweep, sweep_configs
+from pipeline.evaluate.timing import tiled_item, time_method
 from pipeline.store import DatasetStore, StoreError
 from pipeline.store.item import Item
-from schemas.report import EvaluationReport, MetricSettings, ModelSelectionRow, StabilityRow, StressCaseInfo
-from schemas.run import DatasetConfig, EvaluationConfig, ModelSpec, TrainingConfig
+from pipeline.train.loop import train
+from schemas.report import EvaluationReport, ItemInfo, MetricSettings, StressCaseInfo, TimingSettings
+from schemas.run import EvaluationConfig, ModelSpec, TrainingConfig
 
 #: Default method name of the run's own model.
 RUN_MODEL_NAME = "kpcn"
 CACHE_DIR = "cache"
 SWEEP_DIR = "sweep"
+#: Phases of the ``evaluate`` progress events.
+PHASES = ("main evaluation", "stability suite", "timing", "model-size sweep", "report")
 
 
-def _stability(store: DatasetStore, item: Item, entries: list[Entry], cfg: EvaluationConfig,
-               cache_dir: str) -> tuple[list[StressCaseInfo], list[StabilityRow]]:
+def _items(store: DatasetStore, split: str) -> list[Item]:
+    return [store.read_item(i) for i in store.complete_items(split)]
+
+
+def _cases(test: Item, held_out: list[Item], cfg: EvaluationConfig) -> list[StressCase]:
     s = cfg.stability
-    cases: list[StressCase] = stress_cases(item, s.spp, s.seed)
-    space, description = held_out_space(DatasetConfig.model_validate(store.attrs["dataset"]).space, s.held_out_space)
-    held = render_held_out(store, space, s.held_out_reference_spp, cache_dir)
-    spp = nearest_spp(held, s.spp)
-    cases.append(item_case("held_out_scene", f"{description}; {spp} spp, reference {s.held_out_reference_spp} spp",
-                           held, spp))
-    infos = [StressCaseInfo(name=c.name, description=c.description, spp=c.spp) for c in cases]
-    return infos, stability_matrix([e.method for e in entries], cases, repeats=1, trim=cfg.trim)
+    cases = stress_cases(test, s.spp, s.seed)
+    if s.held_out and held_out:
+        item = held_out[0]
+        spp = nearest_spp(item, s.spp)
+        cases.append(item_case("held_out_scene", f"item {item.index} of the held-out scene {scene_of(item)}, "
+                                                 f"{spp} spp", item, spp))
+    return cases
 
 
-def _sweep(patch_store: str | None, training: TrainingConfig | None, items: list[Item], cfg: EvaluationConfig,
-           out_dir: str) -> list[ModelSelectionRow]:
-    if patch_store is None or training is None:
-        raise ValueError("evaluation.model_sweep is enabled: pass patch_store and training to evaluate_store")
-    rows = sweep_models(patch_store, training, cfg.model_sweep, items, os.path.join(out_dir, SWEEP_DIR), cfg.trim)
-    return select_smallest(rows, cfg.model_sweep.tolerance)
+def _item_info(item: Item, held_out: bool, store: str) -> ItemInfo:
+    floor = noise_floor(item)
+    return ItemInfo(index=item.index, scene=scene_of(item), split=item.split, held_out=held_out, store=store,
+                    reference_spp=floor.reference_spp, noise_floor=floor.value, floor_source=floor.source)
+
+
+def _timing(entries: list[Entry], item: Item, cfg: EvaluationConfig) -> tuple[dict[str, float], TimingSettings]:
+    size = cfg.timing_size
+    big = tiled_item(item, size) if size is not None else item
+    spp = item.total_spps[-1]
+    h, w = big.reference.shape[:2]
+    source = f"test item {item.index}" + (f" tiled to {size} x {size}" if size is not None else ", own size")
+    seconds = {e.method.name: time_method(e.method, method_inputs(e.method, big, spp), cfg.timing_repeats,
+                                          cfg.timing_budget_s) for e in entries}
+    return seconds, TimingSettings(width=w, height=h, spp=spp, source=source, repeats=cfg.timing_repeats,
+                                   budget_s=cfg.timing_budget_s, threads=cfg.threads, host=host_description())
 
 
 def evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str, *,
-                   patch_store: str | None = None, training: TrainingConfig | None = None) -> tuple[str, str]:
-    """Evaluate the selected methods (``cfg.methods``; models: ``cfg.models``, default
-    ``model_path`` as 'kpcn') on the store's validation items, run the stability suite and, when
-    enabled, the model-size sweep (trained on ``patch_store`` with ``training``'s settings), all
-    with ``cfg.threads`` torch threads; returns the (html, json) report paths."""
+                   held_out_store: str | None = None, sweep: dict[str, str] | None = None) -> tuple[str, str]:
+    """Score the selected methods (``cfg.methods``; models: ``cfg.models``, default ``model_path``
+    as 'kpcn') on the store's test items and the test items of ``held_out_store``, run the
+    stability suite and score the sweep's checkpoints (``sweep``: name -> path), all with
+    ``cfg.threads`` torch threads; returns the (html, json) report paths."""
     with torch_threads(cfg.threads):
-        return _evaluate_store(store_path, model_path, cfg, out_dir, patch_store, training)
+        return _evaluate_store(store_path, model_path, cfg, out_dir, held_out_store, sweep or {})
 
 
 def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
-                    patch_store: str | None, training: TrainingConfig | None) -> tuple[str, str]:
+                    held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
     store = DatasetStore(store_path)
-    indices = store.complete_items("validation")
-    if not indices:
-        raise StoreError(f"{store_path!r} has no complete validation items to evaluate on")
-    items = [store.read_item(i) for i in indices]
+    test = _items(store, "test")
+    if not test:
+        raise StoreError(f"{store_path!r} has no complete test items to report on; give the dataset's spaces a "
+                         "test_count >= 1 (the next run renders only the new items)")
+    held = _items(DatasetStore(held_out_store), "test") if held_out_store else []
     specs = cfg.models or ([ModelSpec(name=RUN_MODEL_NAME, path=model_path)] if model_path else [])
     entries = select(available(specs, cfg.device, cfg.threads or 0), cfg.methods)
-    phases = 1 + cfg.stability.enabled + cfg.model_sweep.enabled
-    progress.emit("evaluate", 0, phases)
-    rows, strips = evaluate(items, [e.method for e in entries], repeats=cfg.timing_repeats, flip=cfg.flip,
-                            timing_budget_s=cfg.timing_budget_s, trim=cfg.trim,
-                            splits={e.method.name: e.split for e in entries if e.split is not None})
+    methods = [e.method for e in entries]
+    identical = IdenticalOutputs([m.name for m in methods])
+    progress.emit("evaluate", 0, len(PHASES))
+    per_item, strips = evaluate(test, methods, flip=cfg.flip, trim=cfg.trim, held_out=held, identical=identical,
+                                splits={e.method.name: e.split for e in entries if e.split is not None})
+    progress.emit("evaluate", 1, len(PHASES))
+    cases = _cases(test[0], held, cfg) if cfg.stability.enabled else []
+    stability = stability_matrix(methods, cases, cfg.trim, identical)
+    progress.emit("evaluate", 2, len(PHASES))
+
+    groups = identical.groups()
+    entries = [e for e in entries if e.method.name in groups]
+    per_item = [r for r in per_item if r.method in groups]
+    stability = [r for r in stability if r.method in groups]
+    for s in strips:
+        s.outputs = {n: v for n, v in s.outputs.items() if n in groups}
+    seconds, timing = _timing(entries, test[0], cfg)
+    progress.emit("evaluate", 3, len(PHASES))
+
+    infos = [_item_info(it, False, store_path) for it in test] + [_item_info(it, True, str(held_out_store))
+                                                                   for it in held]
+    rows = aggregate(per_item, {(i.held_out, i.index): i.noise_floor for i in infos}, seconds)
+    validation = _items(store, "validation") if sweep else []
+    selection = select_smallest(score_sweep(sweep, validation, test, cfg.trim), cfg.model_sweep.tolerance) if sweep else []
+    progress.emit("evaluate", 4, len(PHASES))
     if cfg.strip_spp is not None:
         strips = [s for s in strips if s.spp == cfg.strip_spp] or strips
-    done = 1
-    progress.emit("evaluate", done, phases)
-    cases, stability = [], []
-    if cfg.stability.enabled:
-        cases, stability = _stability(store, items[0], entries, cfg, os.path.join(out_dir, CACHE_DIR))
-        done += 1
-        progress.emit("evaluate", done, phases)
-    selection = _sweep(patch_store, training, items, cfg, out_dir) if cfg.model_sweep.enabled else []
     report = EvaluationReport(
         store=store_path, model=specs[0].path if specs else None, models={s.name: s.path for s in specs},
-        variant=str(store.attrs.get("variant")), items=indices, host=host_description(),
+        variant=str(store.attrs.get("variant")), items=infos, selection_items=[it.index for it in validation],
+        host=timing.host, timing=timing,
         metrics=MetricSettings(trim=cfg.trim, flip_exposures=(cfg.flip.start_exposure, cfg.flip.stop_exposure,
                                                               cfg.flip.exposures), flip_ppd=cfg.flip.ppd),
-        methods=[e.info for e in entries], results=rows, stress_cases=cases, stability=stability,
-        selection_tolerance=cfg.model_sweep.tolerance if selection else None, model_selection=selection,
+        methods=[e.info.model_copy(update={"same_as": groups[e.method.name]}) for e in entries], results=rows,
+        per_item=per_item, stress_cases=[StressCaseInfo(name=c.name, description=c.description, spp=c.spp)
+                                         for c in cases],
+        stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
+        model_selection=selection,
+        notes=[] if held else ["no held-out items: evaluation.held_out_spaces is empty"],
     )
     paths = write_report(report, strips, out_dir, cfg.crop_size)
-    progress.emit("evaluate", phases, phases)
+    progress.emit("evaluate", len(PHASES), len(PHASES))
     return paths
+
+
+def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str, *,
+                         patch_store: str | None = None, training: TrainingConfig | None = None,
+                         base_dir: Path | None = None) -> tuple[str, str]:
+    """What the evaluate-model flow does, one step after another in this process: render the
+    held-out items (into ``out_dir/cache``; spaces relative to ``base_dir``), train the sweep's
+    models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
+    then ``evaluate_store``."""
+    held_out = None
+    if cfg.held_out_spaces != []:
+        store = DatasetStore(store_path)
+        dataset = held_out_dataset(store, held_out_spaces(cfg, store, base_dir), cfg.held_out_count)
+        held_out = build_dataset(held_out_store_path(os.path.join(out_dir, CACHE_DIR), dataset), dataset)
+    sweep = {}
+    if cfg.model_sweep.enabled:
+        if patch_store is None or training is None:
+            raise ValueError("evaluation.model_sweep is enabled: pass patch_store and training")
+        sweep = {name: train(patch_store, c, os.path.join(out_dir, SWEEP_DIR, name))
+                 for name, c in sweep_configs(training, cfg.model_sweep).items()}
+    return evaluate_store(store_path, model_path, cfg, out_dir, held_out_store=held_out, sweep=sweep)

@@ -1,44 +1,69 @@
 """Flow ``generate-dataset``: one task per missing item, with retries; re-running resumes.
-Tasks run on the Dask cluster at ``MCDP_DASK_ADDRESS`` when set; with a CUDA variant each needs
-a Dask ``GPU`` resource and a slot of the ``gpu`` concurrency limit."""
+
+At most as many render tasks are submitted as can render at once (a window), so a task run the
+UI shows Running is rendering and its duration is its render time. Without a Dask cluster the
+items render on ``workers`` local processes (``pipeline.dataset.workers``; default: one per core;
+1 renders in the flow's process); with ``MCDP_DASK_ADDRESS`` set they run on that cluster, and
+with a CUDA variant each needs a Dask ``GPU`` resource and a slot of the ``gpu`` concurrency
+limit."""
 from __future__ import annotations
 
-from prefect import flow, task
+from collections import deque
+from collections.abc import Iterator
 
-from pipeline.core import progress
-from pipeline.dataset import missing_items, open_store, plan_items, render_item
-from pipeline.flows.scaling import gpu_placement, gpu_slot, is_cuda, task_runner
+from prefect import flow, task
+from prefect.futures import PrefectFuture, as_completed
+
+from pipeline.dataset import PlannedItem, build_dataset, open_store
+from pipeline.dataset import workers as render_workers
+from pipeline.flows.scaling import dask_address, gpu_placement, gpu_slot, is_cuda, task_runner
 from pipeline.paths import RunPaths
 from schemas.io import load
 from schemas.run import DatasetConfig, RunConfig
 from schemas.spec import PerturbationSpace
 
+#: Render tasks in flight on a Dask cluster (its workers pull them as they free up).
+DASK_WINDOW = 64
 
-@task(retries=2, retry_delay_seconds=1, task_run_name="render-item-{index}")
-def render_item_task(store_path: str, cfg: DatasetConfig, index: int, split: str, gpu: bool = False) -> int:
+
+@task(retries=2, retry_delay_seconds=1, task_run_name="render-item-{item.index}")
+def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu: bool = False) -> int:
     with gpu_slot(gpu):
-        render_item(store_path, cfg, index, split)
-    return index
+        render_workers.render(store_path, cfg, item)
+    return item.index
+
+
+def _loaded(cfg: DatasetConfig) -> DatasetConfig:
+    """``cfg`` with every space given as a path (typed into a form) loaded where the flow runs."""
+    spaces = [e if isinstance(e.space, PerturbationSpace)
+              else e.model_copy(update={"space": load(e.space, PerturbationSpace)}) for e in cfg.spaces]
+    return cfg.model_copy(update={"spaces": spaces})
+
+
+def _windowed(window: int, gpu: bool):
+    """An item runner submitting at most ``window`` render tasks at a time."""
+    def run(path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Iterator[int]:
+        pending, running = deque(items), set[PrefectFuture]()
+        while pending or running:
+            with gpu_placement(gpu):
+                while pending and len(running) < window:
+                    running.add(render_item_task.submit(path, cfg, pending.popleft(), gpu))
+            done = next(as_completed(list(running)))
+            running.discard(done)
+            yield done.result()
+
+    return run
 
 
 @flow(name="generate-dataset", log_prints=True, task_runner=task_runner())
-def generate_dataset(config: RunConfig, store_path: str | None = None) -> str:
+def generate_dataset(config: RunConfig, store_path: str | None = None, workers: int | None = None) -> str:
     """Render every missing item of ``config.dataset`` into the store (default
-    WORK_DIR/NAME/dataset.zarr, or any fsspec URL); returns its path."""
+    WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
+    ``$MCDP_RENDER_WORKERS``, else one per core; 1 with a CUDA variant or a Dask cluster);
+    returns its path."""
     path = store_path or RunPaths.of(config).store
-    cfg = config.dataset
-    if isinstance(cfg.space, str):  # a path typed into a form: resolved where the flow runs
-        cfg = cfg.model_copy(update={"space": load(cfg.space, PerturbationSpace)})
-    store = open_store(path, cfg)
-    gpu = is_cuda(str(store.attrs["variant"]))
-    todo = missing_items(store, cfg)
-    total = len(plan_items(cfg))
-    done = total - len(todo)
-    progress.emit("render", done, total)
-    with gpu_placement(gpu):
-        futures = [render_item_task.submit(path, cfg, i, s, gpu) for i, s in todo]
-    for fut in futures:
-        fut.result()
-        done += 1
-        progress.emit("render", done, total)
-    return path
+    cfg = _loaded(config.dataset)
+    gpu = is_cuda(str(open_store(path, cfg).attrs["variant"]))
+    local = 1 if gpu or dask_address() else (workers or render_workers.default_workers())
+    with render_workers.local_workers(local) as window:
+        return build_dataset(path, cfg, _windowed(DASK_WINDOW if dask_address() else window, gpu))

@@ -16,6 +16,6 @@ def run_pipeline(config: RunConfig) -> dict[str, str]:
     {store, patches, model, report_html, report_json}."""
     store = generate_dataset(config)
     patches = extract_patches(config, store_path=store)
-    model = train_model(config, patch_store=patches)
+    model = train_model(config, patch_store=patches, store_path=store)
     report = evaluate_model(config, model_path=model, store_path=store)
     return {"store": store, "patches": patches, "model": model, **report}

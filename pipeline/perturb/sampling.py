@@ -2,7 +2,7 @@
 
 Each (index, purpose) gets its own stream (``pipeline.core.seeds``), and re-sample attempt
 k > 0 of pruning its own too, so the
-result is identical on any worker, in any order, whatever ``space.count`` is. Purposes are
+result is identical on any worker, in any order, however many items a dataset takes. Purposes are
 independent sub-streams (camera, materials, render seeds, environment, transforms, lights,
 preview), so adding a dimension to a space never changes the values of the others.
 """

@@ -7,6 +7,7 @@ from pipeline.references.nfor_style import nfor_reference
 from pipeline.references.probe import probe_item
 from pipeline.references.result import ItemReference
 from pipeline.render.ladder import fits_one_launch, render_reference
+from schemas.perturbation import Perturbation
 from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
@@ -22,10 +23,11 @@ def inline_reference_spp(render: RenderSettings, split: str) -> int:
     return render.reference_spp if fits else 0
 
 
-def render_item_reference(scene, space: PerturbationSpace, render: RenderSettings, index: int, split: str,
-                          seed: int, inline: tuple[np.ndarray, int] | None = None) -> ItemReference:
-    """Item ``index``'s reference. ``scene``: its full-resolution scene, perturbation applied;
-    ``seed``: the item's reference seed. Call with ``pipeline.dataset.build.RENDER_LOCK`` held.
+def render_item_reference(scene, space: PerturbationSpace, render: RenderSettings, perturbation: Perturbation,
+                          split: str, seed: int, inline: tuple[np.ndarray, int] | None = None) -> ItemReference:
+    """The reference of the item of ``perturbation``. ``scene``: its full-resolution scene,
+    ``perturbation`` applied; ``seed``: the item's reference seed. Call with
+    ``pipeline.render.scene.RENDER_LOCK`` held.
     ``inline``: (image (H, W, 3) float32, non-finite count) of the reference the ladder launch
     traced at ``inline_reference_spp`` spp (then only recorded here: ``seed`` is unused).
 
@@ -40,7 +42,7 @@ def render_item_reference(scene, space: PerturbationSpace, render: RenderSetting
         return ItemReference(inline[0], {**attrs, "seed": "ladder"}, inline[1], 0.0)
     probe_s = 0.0
     if settings.rel_mse_threshold is not None:
-        plan = probe_item(space, render, index, split, settings.rel_mse_threshold, settings.max_spp,
+        plan = probe_item(space, render, perturbation, split, settings.rel_mse_threshold, settings.max_spp,
                           settings.probe_resolution)
         attrs = {"kind": "path_traced", "spp": plan.spp, "rel_mse_estimate": round(plan.rel_mse, 6),
                  "converged": plan.converged, "threshold": settings.rel_mse_threshold,

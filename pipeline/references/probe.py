@@ -14,9 +14,13 @@ import numpy as np
 
 from pipeline.core.seeds import keyed_seed
 from pipeline.nfor import nfor
-from pipeline.perturb import render_seeds, sample_perturbation
+from pipeline.perturb import render_seeds
 from pipeline.references.adaptive import adaptive_spp, estimate_rel_mse
 from pipeline.render.ladder import render_ladder
+from pipeline.render.pruning import sample_valid_perturbation
+from pipeline.render.scene import RENDER_LOCK, render_scene
+from pipeline.scenes import apply_perturbation
+from schemas.perturbation import Perturbation
 from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
@@ -29,7 +33,8 @@ class ReferencePlan:
     ``rel_mse``: estimated relMSE of the path-traced estimate at ``spp`` (for 'nfor', of NFOR's
     input: the output's is lower); ``converged``: below the threshold (always True for 'nfor');
     ``samples``: camera samples at full resolution; ``seconds``: estimated render (+ NFOR) time
-    at full resolution; ``probe_seconds``: what planning it took."""
+    at full resolution; ``ladder_seconds``: estimated time of the item's ladder (both halves);
+    ``probe_seconds``: what planning it took."""
 
     item: int
     split: str
@@ -39,26 +44,23 @@ class ReferencePlan:
     converged: bool
     samples: int
     seconds: float
+    ladder_seconds: float
     probe_seconds: float
 
+    @property
+    def reference_share(self) -> float:
+        """Share of the item's estimated render time that its reference takes."""
+        total = self.seconds + self.ladder_seconds
+        return self.seconds / total if total > 0 else 0.0
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {**asdict(self), "reference_share": round(self.reference_share, 4)}
 
 
 def probe_settings(render: RenderSettings, probe_resolution: int) -> RenderSettings:
     """``render`` at ``probe_resolution`` pixels wide, the aspect kept (height >= 8)."""
     height = max(8, round(probe_resolution * render.height / render.width))
     return render.model_copy(update={"width": probe_resolution, "height": height})
-
-
-def _probe_scene(space: PerturbationSpace, render: RenderSettings, index: int, probe_resolution: int):
-    from pipeline.dataset.build import _scene_for  # build imports this module: import when used
-    from pipeline.scenes import apply_perturbation
-    from schemas.run import DatasetConfig
-
-    scene, _ = _scene_for(space, DatasetConfig(space=space, render=probe_settings(render, probe_resolution)))
-    apply_perturbation(scene, sample_perturbation(space, index))
-    return scene
 
 
 class _Probe:
@@ -88,38 +90,45 @@ class _Probe:
         return samples * self.seconds / max(self.samples, 1)
 
 
-def probe_item(space: PerturbationSpace, render: RenderSettings, index: int, split: str, threshold: float,
-               max_spp: int, probe_resolution: int) -> ReferencePlan:
-    """Plan item ``index``'s reference. Renders: call it with ``pipeline.dataset.build.RENDER_LOCK``
-    held. Training items of ``render.reference.kind == 'nfor'`` get NFOR's fixed 4x-top-rung
-    spp (the NFOR time measured on the probe, scaled by pixels); every other item the adaptive
-    path-traced spp for ``threshold`` / ``max_spp``, doubling from 4x the top rung."""
+def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: Perturbation, split: str,
+               threshold: float, max_spp: int, probe_resolution: int, item: int | None = None) -> ReferencePlan:
+    """Plan the reference of the item of ``perturbation`` (``item``: its dataset index, default
+    the perturbation's index in its space). Renders: call it with
+    ``pipeline.render.scene.RENDER_LOCK`` held. Training items of ``render.reference.kind ==
+    'nfor'`` get NFOR's fixed 4x-top-rung spp (the NFOR time measured on the probe, scaled by
+    pixels); every other item the adaptive path-traced spp for ``threshold`` / ``max_spp``,
+    doubling from 4x the top rung."""
     t0 = time.perf_counter()
-    probe = _Probe(_probe_scene(space, render, index, probe_resolution),
-                   render_seeds(space.seed, index, PROBE_STREAM + 1)[PROBE_STREAM])
+    scene = render_scene(space, probe_settings(render, probe_resolution)).scene
+    apply_perturbation(scene, perturbation)
+    probe = _Probe(scene, render_seeds(space.seed, perturbation.index, PROBE_STREAM + 1)[PROBE_STREAM])
     top = render.spp_ladder[-1]
     pixels = render.width * render.height
+    item = perturbation.index if item is None else item
     if split == "train" and render.reference.kind == "nfor":
         a, b = probe.halves(2 * top)
         t = time.perf_counter()
         nfor(a, b, device="cpu")
         nfor_seconds = (time.perf_counter() - t) * pixels / (a["color"].shape[0] * a["color"].shape[1])
         samples = 4 * top * pixels
-        return ReferencePlan(index, split, "nfor", 4 * top, estimate_rel_mse(a["color"], b["color"]), True, samples,
-                             probe.render_seconds(samples) + nfor_seconds, time.perf_counter() - t0)
+        return ReferencePlan(item, split, "nfor", 4 * top, estimate_rel_mse(a["color"], b["color"]), True, samples,
+                             probe.render_seconds(samples) + nfor_seconds, probe.render_seconds(2 * top * pixels),
+                             time.perf_counter() - t0)
     found = adaptive_spp(probe.colour_halves, threshold, max_spp, max(2, min(4 * top, max_spp) // 2 * 2))
     samples = found.spp * pixels
-    return ReferencePlan(index, split, "path_traced", found.spp, found.rel_mse, found.converged, samples,
-                         probe.render_seconds(samples), time.perf_counter() - t0)
+    return ReferencePlan(item, split, "path_traced", found.spp, found.rel_mse, found.converged, samples,
+                         probe.render_seconds(samples), probe.render_seconds(2 * top * pixels),
+                         time.perf_counter() - t0)
 
 
-def plan_references(space: PerturbationSpace, render: RenderSettings, threshold: float, max_spp: int,
-                    probe_resolution: int, items: list[tuple[int, str]]) -> list[ReferencePlan]:
-    """``probe_item`` for every (index, split) of ``items``, one render at a time."""
-    from pipeline.dataset.build import RENDER_LOCK
-
+def plan_references(targets: list[tuple[PerturbationSpace, int, int, str]], render: RenderSettings, threshold: float,
+                    max_spp: int, probe_resolution: int) -> list[ReferencePlan]:
+    """``probe_item`` for every (space, dataset index, index in the space, split) of ``targets``,
+    each with its pruned perturbation (as the dataset renders it), one render at a time."""
     plans = []
-    for index, split in items:
+    for space, item, local, split in targets:
         with RENDER_LOCK:
-            plans.append(probe_item(space, render, index, split, threshold, max_spp, probe_resolution))
+            scene = render_scene(space, probe_settings(render, probe_resolution)).scene
+            perturbation, _ = sample_valid_perturbation(space, local, scene)
+            plans.append(probe_item(space, render, perturbation, split, threshold, max_spp, probe_resolution, item))
     return plans

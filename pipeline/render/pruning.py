@@ -7,6 +7,7 @@ perturbation is a pure function of (space, seed, index) and the scene's content.
 Needs a JIT variant (llvm_ad_rgb or cuda_ad_rgb): rays are traced in batches."""
 from __future__ import annotations
 
+import functools
 from collections import Counter
 
 import mitsuba as mi
@@ -19,6 +20,7 @@ from schemas.perturbation import Perturbation, PruningRecord
 from schemas.spec import PerturbationSpace, PruningSpec
 
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+PREVIEW_INTEGRATOR = {"type": "path", "max_depth": 8}
 
 
 class PruningError(SceneError):
@@ -65,6 +67,14 @@ def preview_sensor(scene: mi.Scene, size: int):
     params["x_fov"] = source["sensor.x_fov"]
     params.update()
     return info.preview_sensor
+
+
+@functools.cache
+def _path_tracer(variant: str) -> mi.Integrator:
+    """The previews' integrator (whatever the scene's own): a path tracer, so a perturbation is
+    accepted or rejected alike in a dataset, a reference probe and ``mcdp preview`` (one per
+    Mitsuba ``variant``)."""
+    return mi.load_dict(PREVIEW_INTEGRATOR)
 
 
 def _primary(scene: mi.Scene, sensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -119,7 +129,8 @@ def evaluate(scene: mi.Scene, p: Perturbation, spec: PruningSpec, space_seed: in
         if measures["flat_fraction"] > spec.max_flat_fraction:
             return "flat_surface", measures
     if spec.min_mean_luminance is not None or spec.max_blown_fraction is not None:
-        img = np.array(mi.render(scene, sensor=preview_sensor(scene, spec.preview_size), spp=spec.preview_spp,
+        sensor = preview_sensor(scene, spec.preview_size)
+        img = np.array(mi.render(scene, sensor=sensor, integrator=_path_tracer(mi.variant()), spp=spec.preview_spp,
                                  seed=preview_seed(space_seed, p.index, p.attempt)))[..., :3]
         lum = np.nan_to_num(img, nan=0.0, posinf=1e6) @ LUMINANCE
         measures["mean_luminance"] = float(lum.mean())

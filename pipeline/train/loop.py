@@ -14,8 +14,8 @@ from __future__ import annotations
 import logging
 import os
 import pickle
-import time
 from collections.abc import Callable, Iterator
+from time import monotonic
 
 import numpy as np
 import torch
@@ -108,7 +108,7 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
           validation: Validation = None) -> str:
     """Train on the patch store at ``patch_store``; ``validation`` is a list of held-out Items or a
     dataset store path (its complete 'validation' items). Returns the path of ``model.pt``."""
-    session_start = time.monotonic()
+    session_start = monotonic()
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
     chunks = PatchChunks(patch_store, (*INPUT_BUFFERS, "reference"))
@@ -133,21 +133,22 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
     batches = iterate_batches(chunks, cfg.batch_size, cfg.seed, start=state.step)
     first_step, elapsed_before = state.step, state.elapsed_s
     model.train()
-    train_start = time.monotonic()
+    train_start = monotonic()
 
     def summary() -> dict:
-        train_s = time.monotonic() - train_start
+        train_s = monotonic() - train_start
         return {"steps": state.step, "total_s": state.elapsed_s, "train_s": train_s,
                 "steps_per_s": (state.step - first_step) / train_s if train_s > 0 else 0.0,
                 "device": str(device), "patches": chunks.count, "nonfinite_replaced": state.nonfinite,
                 "final_loss": float(np.mean(state.losses[-20:])) if state.losses else None,
-                "phases": state.phases, "best": state.best, "stopped": state.stopped}
+                "phases": state.phases, "best": state.best, "steps_planned": cfg.total_steps,
+                "stopped_by": state.stopped}
 
     while not state.stopped:  # a run killed after it stopped only needs finishing
-        state.elapsed_s = elapsed_before + time.monotonic() - session_start
+        state.elapsed_s = elapsed_before + monotonic() - session_start
         phase = phase_at(cfg, state.step, state.elapsed_s)
         if phase.done:
-            state.stopped = "complete"
+            state.stopped = "steps" if state.step >= cfg.total_steps else "time_budget"
             continue
         if not state.phases or state.phases[-1][0] != phase.name:
             state.phases.append([phase.name, state.step])
@@ -169,9 +170,12 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
                 state.stopped = "early_stopping"
                 break
         if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
-            state.elapsed_s = elapsed_before + time.monotonic() - session_start
+            state.elapsed_s = elapsed_before + monotonic() - session_start
             run.save_last(summary())
-    state.elapsed_s = elapsed_before + time.monotonic() - session_start
+    state.elapsed_s = elapsed_before + monotonic() - session_start
+    if state.stopped != "steps":
+        log.warning("training stopped by %s after %d of %d steps", state.stopped.replace("_", " "), state.step,
+                    cfg.total_steps)
     if denoiser is not None and (not state.validations or state.validations[-1]["step"] != state.step):
         run.validate(denoiser, items)
     run.save_last(summary())

@@ -1,5 +1,5 @@
 """Items get the reference their render settings ask for: NFOR-style for training items,
-path traced (fixed or adaptive spp) for validation items, recorded in the item's attrs."""
+path traced (fixed or adaptive spp) for validation and test items, recorded in the item's attrs."""
 import numpy as np
 
 from pipeline.dataset import build_dataset
@@ -9,7 +9,8 @@ from tests.conftest import tiny_config
 
 def _tiny(tmp_path, **reference):
     cfg = tiny_config(tmp_path).dataset
-    cfg.train_count, cfg.validation_count = 1, 1
+    items = cfg.spaces[0]
+    items.train_count, items.validation_count, items.test_count = 1, 1, 0
     cfg.render.spp_ladder = [1, 2, 4]
     cfg.render.reference = cfg.render.reference.model_copy(update=reference)
     return cfg

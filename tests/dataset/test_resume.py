@@ -6,7 +6,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import zarr
 
 from pipeline.dataset import build_dataset, missing_items
@@ -54,10 +53,11 @@ def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_
             assert resumed[i][1][name] == data, f"item {i} {name} differs"
 
 
-def test_nothing_is_rerendered_when_complete(tiny_run_config, tiny_store):
-    before = {i: np.asarray(zarr.open_group(tiny_store, path=f"items/{i:06d}")["A"][...]) for i in range(5)}
-    t = time.perf_counter()
+def test_nothing_is_rerendered_when_complete(tiny_run_config, tiny_store, monkeypatch):
+    from pipeline.dataset import build
+
+    renders = []
+    monkeypatch.setattr(build, "render_ladder", lambda *args, **kw: renders.append(args))
+    before = _contents(tiny_store)
     build_dataset(tiny_store, tiny_run_config.dataset)
-    assert time.perf_counter() - t < 5
-    for i, arr in before.items():
-        assert np.array_equal(arr, zarr.open_group(tiny_store, path=f"items/{i:06d}")["A"][...])
+    assert renders == [] and _contents(tiny_store) == before

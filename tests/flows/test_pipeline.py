@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from pipeline.store import DatasetStore
@@ -49,6 +50,7 @@ def test_run_pipeline_end_to_end_through_prefect(e2e):
     html = open(out["report_html"]).read()
     assert "<table" in html and "data:image/png;base64" in html
 
+    assert os.path.exists(os.path.join(os.path.dirname(out["model"]), "best.pt"))  # validated on the store
     runs = _read("read_flow_runs")
     names = {_read("read_flow", flow_id=r.flow_id).name for r in runs}
     assert {"run-pipeline", "generate-dataset", "extract-patches", "train-model", "evaluate-model"} <= names
@@ -80,6 +82,21 @@ def test_nightly_evaluation_appends_the_newest_model_to_the_history(e2e):
     assert [n.date for n in history.nights] == ["2026-12-14", "2026-12-15"]
     assert all(n.summary for n in history.nights)
     assert "2026-12-15" in open(second["history_index"]).read()
+
+
+def test_training_flow_stops_early_on_the_validation_items(e2e):
+    from pipeline.flows.training import train_model
+
+    cfg, out = e2e
+    wild = cfg.training.model_copy(update={"steps": 60, "learning_rate": 3.0, "loss": "mse", "validate_every": 1,
+                                           "early_stopping_patience": 2})
+    other = cfg.model_copy(update={"name": "early", "training": wild})
+    model = train_model(other, patch_store=out["patches"], store_path=out["store"])
+    log = json.load(open(os.path.join(os.path.dirname(model), "loss.json")))
+    assert log["stopped_by"] == "early_stopping" and log["steps"] < 60 and log["steps_planned"] == 60
+    best = log["best"]
+    assert best["relmse"] == min(v["relmse"] for v in log["validations"]) and log["steps"] - best["step"] == 2
+    assert torch.load(model, weights_only=True)["steps"] == best["step"]  # the run's model is best.pt
 
 
 def test_scheduled_training_uses_the_newest_complete_dataset(e2e):

@@ -4,7 +4,7 @@ from __future__ import annotations
 from tests.conftest import REPO
 
 
-def living_room_space(family: str, roughness: float, count: int = 2):
+def living_room_space(family: str, roughness: float):
     """The built-in living room's space with all material slots ``family`` at ``roughness``."""
     from schemas.io import load_document, parse
     from schemas.spec import PerturbationSpace
@@ -12,5 +12,4 @@ def living_room_space(family: str, roughness: float, count: int = 2):
     doc = load_document(REPO / "configs" / "perturbations" / "living_room.yaml")
     doc["materials"] = {slot: {"choices": [{"family": family, "roughness": {"min": roughness, "max": roughness}}]}
                         for slot in doc["materials"]}
-    doc["count"] = count
     return parse(doc, "living_room_" + family, PerturbationSpace)

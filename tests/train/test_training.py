@@ -42,7 +42,7 @@ def test_run_writes_checkpoint_and_curves_and_no_temporaries(trained):
     log = json.load(open(os.path.join(out_dir, "loss.json")))
     assert log["steps"] == 100 and len(log["loss"]) == 100 and log["device"] == "cpu"
     assert np.mean(log["loss"][-20:]) < np.mean(log["loss"][:20])
-    assert log["nonfinite_replaced"] == 0 and log["steps_per_s"] > 0 and log["stopped"] == "complete"
+    assert log["nonfinite_replaced"] == 0 and log["steps_per_s"] > 0 and log["stopped_by"] == "steps"
     assert log["phases"] == [["pretrain", 0]] and log["validations"] == []
     assert open(os.path.join(out_dir, "loss.png"), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
@@ -120,8 +120,33 @@ def test_finetuning_phase_and_validation_with_early_stopping(synthetic_store, ti
                                        "early_stopping_patience": 2})
     train(synthetic_store, wild, str(tmp_path / "es"), validation=held_out[:1])
     log = json.load(open(tmp_path / "es" / "loss.json"))
-    assert log["stopped"] == "early_stopping" and log["steps"] < 40
+    assert log["stopped_by"] == "early_stopping" and log["steps"] < 40 and log["steps_planned"] == 40
     assert log["steps"] - log["best"]["step"] == 2
+
+
+class _SlowClock:
+    """``time.monotonic`` of a machine where every call takes ``step_s`` (a loaded machine)."""
+
+    def __init__(self, step_s: float):
+        self.now, self.step_s = 0.0, step_s
+
+    def __call__(self) -> float:
+        self.now += self.step_s
+        return self.now
+
+
+def test_steps_not_load_decide_when_training_ends(synthetic_store, tiny_cfg, tmp_path, monkeypatch):
+    from pipeline.train import loop
+
+    monkeypatch.setattr(loop, "monotonic", _SlowClock(60.0))  # a minute per clock read of the loop
+    cfg = tiny_cfg.model_copy(update={"steps": 12})
+    train(synthetic_store, cfg, str(tmp_path / "steps"))
+    log = json.load(open(tmp_path / "steps" / "loss.json"))
+    assert log["steps"] == 12 and log["stopped_by"] == "steps"
+    budgeted = cfg.model_copy(update={"time_budget_s": 600.0})
+    train(synthetic_store, budgeted, str(tmp_path / "budget"))
+    log = json.load(open(tmp_path / "budget" / "loss.json"))
+    assert log["stopped_by"] == "time_budget" and 0 < log["steps"] < 12 and log["steps_planned"] == 12
 
 
 def test_validation_items_come_from_a_dataset_store(tmp_path):

@@ -1,0 +1,72 @@
+"""Which items a dataset has: every space's items, numbered space by space, split by split.
+
+Item ``index`` is the store key (global); ``local`` is the item's number within its space, which
+is all sampling and seeding use, so an item's content depends only on (space, local) and never on
+the spaces before it. Fingerprints tell whether a store holds items of these spaces.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+from schemas.run import SPLITS, DatasetConfig, Split
+from schemas.spec import PerturbationSpace
+
+
+@dataclass(frozen=True)
+class PlannedItem:
+    """One item of a dataset: ``index`` (store key), ``split``, ``space`` (position in
+    ``DatasetConfig.spaces``) and ``local`` (its number within that space)."""
+
+    index: int
+    split: Split
+    space: int
+    local: int
+
+
+def _digest(doc: object) -> str:
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def space_of(cfg: DatasetConfig, position: int) -> PerturbationSpace:
+    """The loaded perturbation space at ``position`` of ``cfg.spaces``."""
+    space = cfg.spaces[position].space
+    if not isinstance(space, PerturbationSpace):
+        raise TypeError(f"dataset.spaces.{position}.space is still a path ({space!r}); load the config with "
+                        "schemas.io.load, which resolves it")
+    return space
+
+
+def space_fingerprint(space: PerturbationSpace) -> str:
+    """Hash of everything in a space that determines its items."""
+    return _digest(space.model_dump(mode="json"))
+
+
+def render_fingerprint(cfg: DatasetConfig) -> str:
+    """Hash of the render settings: every item of a store shares them."""
+    return _digest(cfg.render.model_dump(mode="json"))
+
+
+def space_records(cfg: DatasetConfig) -> list[dict]:
+    """Per space, what the store records of it: scene, fingerprint and counts per split."""
+    return [{"scene": space_of(cfg, k).scene, "fingerprint": space_fingerprint(space_of(cfg, k)),
+             **{f"{s}_count": entry.count(s) for s in SPLITS}} for k, entry in enumerate(cfg.spaces)]
+
+
+def plan_items(cfg: DatasetConfig) -> list[PlannedItem]:
+    """Every item of the dataset, in index order."""
+    items, index = [], 0
+    for k, entry in enumerate(cfg.spaces):
+        local = 0
+        for split in SPLITS:
+            for _ in range(entry.count(split)):
+                items.append(PlannedItem(index, split, k, local))
+                index += 1
+                local += 1
+    return items
+
+
+def planned_count(store_attrs: dict) -> int:
+    """How many items the spaces recorded in a store's attributes plan (0 when none)."""
+    return sum(int(s.get(f"{split}_count", 0)) for s in store_attrs.get("spaces", []) for split in SPLITS)
