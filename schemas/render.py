@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from schemas.base import StrictModel
 
@@ -15,6 +15,19 @@ MAX_ITEM_SAMPLES = 2**36
 #: Render throughput used for the cost estimates in errors: llvm_ad_rgb on 2 CPU cores, all
 #: features (shared/notes/mitsuba-rendering.md section 7); a GPU is one to two orders faster.
 NOMINAL_SAMPLES_PER_S = 3e6
+
+
+def _cost(samples: float) -> str:
+    """``samples`` as render time at ``NOMINAL_SAMPLES_PER_S``."""
+    return f"{samples:.3g} samples, about {samples / NOMINAL_SAMPLES_PER_S / 3600:.3g} h on 2 CPU cores"
+
+
+def _spp_below(spp: int, maximum: int, what: str, pixels: int) -> int:
+    """``spp``, or a ValueError giving the cost of ``spp`` over ``pixels`` when above ``maximum``."""
+    if spp > maximum:
+        raise ValueError(f"{what} {spp} is above the maximum {maximum} spp ({spp} spp over {pixels} px is "
+                         f"{_cost(float(spp) * pixels)})")
+    return spp
 
 
 class ReferenceSettings(StrictModel):
@@ -32,8 +45,14 @@ class ReferenceSettings(StrictModel):
     kind: Literal["path_traced", "nfor"] = "nfor"
     rel_mse_threshold: float | None = Field(5e-4, gt=0, description="target relMSE of path-traced references "
                                                                   "(null: a fixed reference_spp)")
-    max_spp: int = Field(8192, ge=2, le=MAX_REFERENCE_SPP, description="cap on an adaptive reference's total spp")
+    max_spp: int = Field(8192, ge=2, description=f"cap on an adaptive reference's total spp (at most "
+                                                 f"{MAX_REFERENCE_SPP})")
     probe_resolution: int = Field(32, ge=8, le=1024, description="width in pixels of the spp probes")
+
+    @field_validator("max_spp")
+    @classmethod
+    def _max_spp(cls, v: int) -> int:
+        return _spp_below(v, MAX_REFERENCE_SPP, "max_spp", 10**6)
 
 
 class RenderSettings(StrictModel):
@@ -44,19 +63,25 @@ class RenderSettings(StrictModel):
 
     width: int = Field(64, ge=8, le=8192)
     height: int = Field(64, ge=8, le=8192)
-    spp_ladder: list[int] = Field(default_factory=lambda: [1, 2, 4, 8, 16, 32], min_length=1, max_length=17)
+    spp_ladder: list[int] = Field(default_factory=lambda: [1, 2, 4, 8, 16, 32], min_length=1, max_length=17,
+                                  description=f"per-half spp of each rung (at most {MAX_LADDER_SPP})")
     max_depth: int = Field(8, ge=1, le=64)
-    reference_spp: int = Field(1024, ge=2, le=MAX_REFERENCE_SPP)
+    reference_spp: int = Field(1024, ge=2, description=f"at most {MAX_REFERENCE_SPP}")
     reference: ReferenceSettings = ReferenceSettings()
 
     @field_validator("spp_ladder")
     @classmethod
-    def _increasing(cls, v: list[int]) -> list[int]:
+    def _increasing(cls, v: list[int], info: ValidationInfo) -> list[int]:
         if any(s < 1 for s in v) or any(b <= a for a, b in zip(v, v[1:])):
             raise ValueError("spp_ladder must be strictly increasing positive integers, e.g. [1, 2, 4, 8]")
-        if v[-1] > MAX_LADDER_SPP:
-            raise ValueError(f"spp_ladder's top rung {v[-1]} is above the maximum {MAX_LADDER_SPP} spp per half")
+        pixels = info.data.get("width", 1) * info.data.get("height", 1)
+        _spp_below(v[-1], MAX_LADDER_SPP, "the top rung (per half)", pixels)
         return v
+
+    @field_validator("reference_spp")
+    @classmethod
+    def _reference_spp(cls, v: int, info: ValidationInfo) -> int:
+        return _spp_below(v, MAX_REFERENCE_SPP, "reference_spp", info.data.get("width", 1) * info.data.get("height", 1))
 
     @model_validator(mode="after")
     def _affordable(self) -> RenderSettings:
@@ -64,10 +89,7 @@ class RenderSettings(StrictModel):
         ref = max(self.reference_spp, self.reference.max_spp if self.reference.rel_mse_threshold else 0, 4 * top)
         samples = self.width * self.height * (2 * top + ref)
         if samples > MAX_ITEM_SAMPLES:
-            hours = samples / NOMINAL_SAMPLES_PER_S / 3600
-            raise ValueError(
-                f"one item would trace up to {samples:.3g} samples ({self.width}x{self.height} px x (2 halves x {top} "
-                f"+ reference {ref}) spp), above the maximum {MAX_ITEM_SAMPLES:.3g}: about {hours:.0f} h per item "
-                f"at {NOMINAL_SAMPLES_PER_S / 1e6:g} Msamples/s (2 CPU cores); lower width/height, spp_ladder or "
-                "reference_spp / reference.max_spp")
+            raise ValueError(f"one item would trace up to {_cost(samples)} ({self.width}x{self.height} px x (2 halves "
+                             f"x {top} + reference {ref}) spp), above the maximum {MAX_ITEM_SAMPLES:.3g} samples; "
+                             "lower width/height, spp_ladder or reference_spp / reference.max_spp")
         return self
