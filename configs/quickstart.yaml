@@ -1,7 +1,7 @@
 # `make demo`: the whole pipeline on the embedded default (local Prefect, built-in scene, CPU).
 kind: run_config
 name: quickstart
-work_dir: runs
+work_dir: ../runs  # relative paths (work_dir, spaces) resolve against this file's directory
 dataset:
   space: perturbations/living_room.yaml
   render:
@@ -9,9 +9,11 @@ dataset:
     height: 64
     spp_ladder: [1, 2, 4, 8, 16, 32]   # per half buffer: full estimates at 2..64 spp
     max_depth: 8
-    reference_spp: 1024
+    # references (the defaults): NFOR-style for training items, path traced for validation and
+    # test items until their estimated relMSE is below 5e-4
   train_count: 6
-  validation_count: 2
+  validation_count: 1   # early stopping, best checkpoint, model-size selection
+  test_count: 2         # the report's tables and charts
 patches:
   size: 32
   per_item: 24
@@ -21,7 +23,6 @@ training:
   blocks: 2
   channels: 32
   steps: 2000
-  time_budget_s: 180
   batch_size: 16
   learning_rate: 0.001
   device: auto

@@ -12,8 +12,9 @@ from pathlib import Path
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from rich.text import Text
 
-from services.console import err, load_run_config
+from services.console import err, load_run_config, say
 from services.console import fail as _fail
 from services.console import load_spec as _load
 
@@ -25,14 +26,20 @@ app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train 
 def validate(file: Path = typer.Argument(..., help="perturbation space or run config (YAML/JSON)")) -> None:
     """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not."""
     model = _load(file)
-    err.print(f"[green]ok[/]: {file} is a valid {model.kind}")
+    say("ok:", "green", f"{file} is a valid {model.kind}")
     print(json.dumps({"file": str(file), "kind": model.kind, "valid": True}))
 
 
 @app.command()
-def run(config: Path = typer.Argument(..., help="run config (kind: run_config), e.g. configs/quickstart.yaml")) -> None:
-    """Run the whole pipeline (dataset -> patches -> train -> evaluate) through Prefect on the
-    embedded default (local ephemeral server, SQLite under WORK_DIR/.prefect)."""
+def run(config: Path = typer.Argument(..., help="run config (kind: run_config), e.g. configs/quickstart.yaml"),
+        until: str = typer.Option("evaluate", "--until", help="last stage to run: dataset, patches, train or evaluate"),
+        workers: int | None = typer.Option(None, "--workers", min=1,
+                                           help="local render processes (default: one per core)")) -> None:
+    """Run the pipeline (dataset -> patches -> train -> evaluate, or up to --until) through
+    Prefect on the embedded default (local ephemeral server, SQLite under WORK_DIR/.prefect)."""
+    stages = ("dataset", "patches", "train", "evaluate")
+    if until not in stages:
+        _fail(f"--until: must be one of {', '.join(stages)} (got {until!r})")
     cfg = load_run_config(config, "mcdp run")
     from pipeline.paths import RunPaths
     from services.env import configure_prefect
@@ -52,11 +59,25 @@ def run(config: Path = typer.Argument(..., help="run config (kind: run_config), 
 
         progress.subscribe(on_event)
         try:
-            outputs = run_pipeline(cfg)
+            outputs = run_pipeline(cfg, until=until, workers=workers)
         finally:
             progress.unsubscribe(on_event)
-    err.print(f"[green]done[/]: report at {outputs['report_html']}")
+    if "model" in outputs:
+        _warn_if_stopped_early(outputs["model"])
+    err.print(f"[green]done[/]: {outputs.get('report_html') or outputs[list(outputs)[-1]]}")
     print(json.dumps(outputs))
+
+
+def _warn_if_stopped_early(model: str) -> None:
+    """A warning when training ended before its planned steps (time budget, early stopping)."""
+    from pipeline.train.checkpoint import read_checkpoint
+
+    extra = read_checkpoint(model).get("extra", {})
+    stopped = extra.get("stopped_by")
+    if stopped and stopped != "steps":
+        err.print(f"[yellow]warning[/]: training stopped by {stopped.replace('_', ' ')} after "
+                  f"{extra.get('steps')} of {extra.get('steps_planned')} steps; the model is the best validated "
+                  "one so far")
 
 
 @app.command()
@@ -79,48 +100,70 @@ def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_conf
 
     outputs = evaluate_model(cfg, model_path=str(model) if model else None, store_path=str(store) if store else None,
                              out_dir=str(out) if out else None)
-    err.print(f"[green]done[/]: report at {outputs['report_html']}")
+    say("done:", "green", f"report at {outputs['report_html']}")
     print(json.dumps(outputs))
 
 
 @app.command()
 def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)"),
-            items: bool = typer.Option(False, "--items", help="also list every item")) -> None:
+            items: bool = typer.Option(False, "--items", help="also list every item"),
+            verify: bool = typer.Option(False, "--verify", help="read every complete item and check it against "
+                                        "its checksums; exit 1 when any item or the store fails")) -> None:
     """Show a store's items by scene and split (complete of planned, pruning attempts and
     rejections by reason, render time and the references' share of it), its spp ladder,
     buffers and non-finite counts."""
     from pipeline.dataset.plan import planned_count
     from pipeline.dataset.summary import summarize
     from pipeline.store import DatasetStore, StoreError, buffer_names
+    from pipeline.store.layout import ABSENT, INCOMPLETE
 
     try:
         ds = DatasetStore(str(store))
     except StoreError as exc:
         _fail(str(exc))
     attrs = ds.attrs
-    err.print(f"[bold]{store}[/]  scenes={attrs.get('scenes')}  resolution={attrs.get('resolution')}  "
-              f"ladder (spp per half)={attrs.get('ladder')}  variant={attrs.get('variant')}")
+    say(str(store), "bold", f" scenes={attrs.get('scenes')}  resolution={attrs.get('resolution')}  "
+        f"ladder (spp per half)={attrs.get('ladder')}  variant={attrs.get('variant')}")
     err.print(f"buffers per half: {', '.join(buffer_names())}; reference/color")
     groups = summarize(ds)
     table = Table("scene", "split", "complete", "attempts", "rejections", "non-finite", "render s", "reference share")
     for g in groups:
         rejected = ", ".join(f"{k} {v}" for k, v in g.rejections.most_common()) or "-"
-        table.add_row(g.scene, g.split, f"{g.complete}/{g.planned}", str(g.attempts), rejected, str(g.nonfinite),
+        table.add_row(Text(g.scene), Text(g.split), f"{g.complete}/{g.planned}", str(g.attempts), Text(rejected),
+                      str(g.nonfinite),
                       f"{g.ladder_s + g.reference_s:.1f}", f"{g.reference_share:.0%}")
     err.print(table)
+    bad = ds.bad_items() if verify else {}
+    problems = ds.store_problems() if verify else []
     if items:
         listing = Table("item", "scene", "split", "status", "attempts", "reference", "non-finite", "render s")
         for i in ds.item_indices():
-            a = ds.item_attrs(i) or {}
+            problem = bad.get(i) or ds.verify_item(i, deep=False)
+            if problem is not None:
+                status = "incomplete" if problem in (ABSENT, INCOMPLETE) else f"bad: {problem}"
+                listing.add_row(str(i), "-", "-", Text(status), "-", "-", "-", "-")
+                continue
+            a = ds.item_attrs(i)
             ref, t = a.get("reference") or {}, a.get("timings_s") or {}
-            listing.add_row(str(i), str(a.get("scene", "?")), str(a.get("split", "?")), a.get("status", "incomplete"),
+            listing.add_row(str(i), Text(str(a.get("scene", "?"))), a["split"], a["status"],
                             str((a.get("pruning") or {}).get("attempts", "-")),
-                            f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}",
+                            Text(f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}"),
                             str(sum((a.get("nonfinite") or {}).values())), f"{sum(t.values()):.2f}" if t else "-")
         err.print(listing)
+    for i, reason in bad.items():
+        say(f"item {i} fails verification:", "bold red", f"{reason} (a re-run of the dataset re-renders it)")
+    for problem in problems:
+        say("store:", "bold red", problem)
+    if verify:
+        ok = not (bad or problems)
+        say("verified:" if ok else "verification failed:", "green" if ok else "bold red",
+            f"{len(ds.complete_items())} complete items checked, {len(bad)} bad")
     print(json.dumps({"store": str(store), "items": len(ds.item_indices()), "complete": sum(g.complete for g in groups),
                       "planned": planned_count(attrs), "nonfinite": sum(g.nonfinite for g in groups),
-                      "ladder": attrs.get("ladder"), "groups": [g.to_dict() for g in groups]}))
+                      "ladder": attrs.get("ladder"), "groups": [g.to_dict() for g in groups],
+                      **({"bad": {str(i): r for i, r in bad.items()}, "store_problems": problems} if verify else {})}))
+    if bad or problems:
+        raise typer.Exit(1)
 
 
 @app.command()
@@ -137,7 +180,7 @@ def export(store: Path = typer.Argument(..., help="dataset store"),
     except StoreError as exc:
         _fail(str(exc))
     files = write_item_exr(it, str(out))
-    err.print(f"[green]wrote[/] {len(files)} EXR files to {out}")
+    say("wrote", "green", f"{len(files)} EXR files to {out}")
     print(json.dumps({"files": files}))
 
 

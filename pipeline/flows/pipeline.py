@@ -1,5 +1,8 @@
-"""Flow ``run-pipeline``: generate-dataset -> extract-patches -> train-model -> evaluate-model."""
+"""Flow ``run-pipeline``: generate-dataset -> extract-patches -> train-model -> evaluate-model,
+or the stages up to ``until``."""
 from __future__ import annotations
+
+from typing import Literal
 
 from prefect import flow
 
@@ -9,13 +12,21 @@ from pipeline.flows.patches import extract_patches
 from pipeline.flows.training import train_model
 from schemas.run import RunConfig
 
+Stage = Literal["dataset", "patches", "train", "evaluate"]
+STAGES: tuple[Stage, ...] = ("dataset", "patches", "train", "evaluate")
+
 
 @flow(name="run-pipeline")
-def run_pipeline(config: RunConfig) -> dict[str, str]:
-    """The whole pipeline as subflows; returns the output paths
-    {store, patches, model, report_html, report_json}."""
-    store = generate_dataset(config)
-    patches = extract_patches(config, store_path=store)
-    model = train_model(config, patch_store=patches, store_path=store)
-    report = evaluate_model(config, model_path=model, store_path=store)
-    return {"store": store, "patches": patches, "model": model, **report}
+def run_pipeline(config: RunConfig, until: Stage = "evaluate", workers: int | None = None) -> dict[str, str]:
+    """The pipeline as subflows, up to and including ``until``; the dataset renders on
+    ``workers`` local processes (default: one per core). Returns the output paths
+    {store, patches, model, report_html, report_json} of the stages run."""
+    last = STAGES.index(until)
+    out = {"store": generate_dataset(config, workers=workers)}
+    if last >= 1:
+        out["patches"] = extract_patches(config, store_path=out["store"])
+    if last >= 2:
+        out["model"] = train_model(config, patch_store=out["patches"], store_path=out["store"])
+    if last >= 3:
+        out.update(evaluate_model(config, model_path=out["model"], store_path=out["store"]))
+    return out

@@ -1,0 +1,42 @@
+# The library dataset: every built-in scene at 128x128, the training set of the shipped models.
+# `mcdp run configs/library.yaml --until dataset` renders it (resumable; on one process per core).
+# Five scenes are trained on (train items), selected on (validation items) and reported on (test
+# items); reading_room contributes only test items: the scene no library model has seen.
+kind: run_config
+name: library
+work_dir: ../runs
+dataset:
+  spaces:
+    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 2, test_count: 4}
+    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 2, test_count: 4}
+    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 2, test_count: 4}
+    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 2, test_count: 4}
+    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 2, test_count: 4}
+    - {space: perturbations/reading_room.yaml, train_count: 0, validation_count: 0, test_count: 6}
+  render:
+    width: 128
+    height: 128
+    spp_ladder: [1, 2, 4, 8, 16, 32]   # per half buffer: full estimates at 2..64 spp
+    max_depth: 8
+    reference:
+      kind: nfor                # training items: NFOR of two fresh halves at 2x the top rung
+      rel_mse_threshold: 5.0e-4 # validation and test items: path traced until this estimated relMSE
+      max_spp: 8192
+patches:
+  size: 64
+  per_item: 8
+  seed: 0
+training:
+  backbone: unet
+  channels: 32
+  kernel_size: 11
+  loss: mape
+  steps: 20000
+  batch_size: 8
+  learning_rate: 0.001
+  validate_every: 1000
+  early_stopping_patience: 6
+  device: auto
+  seed: 0
+evaluation:
+  methods: ["*"]

@@ -1,0 +1,38 @@
+"""generate-dataset on local worker processes: the same bytes as a serial run, and never more
+render task runs Running at once than there are workers to render them."""
+import asyncio
+
+from tests.conftest import tiny_config
+from tests.flows.store_compare import assert_same_items
+
+
+def _task_runs(flow_run_id) -> list:
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowRunFilter, FlowRunFilterId
+
+    async def go():
+        async with get_client() as client:
+            return await client.read_task_runs(flow_run_filter=FlowRunFilter(id=FlowRunFilterId(any_=[flow_run_id])))
+
+    return asyncio.run(go())
+
+
+def _max_overlap(runs) -> int:
+    """Most task runs whose Running intervals overlap at one instant."""
+    events = sorted([(r.start_time, 1) for r in runs] + [(r.end_time, -1) for r in runs], key=lambda e: (e[0], e[1]))
+    now = peak = 0
+    for _, step in events:
+        now += step
+        peak = max(peak, now)
+    return peak
+
+
+def test_two_local_workers_render_the_serial_store(prefect_harness, tiny_store, tmp_path):
+    from pipeline.flows.dataset import generate_dataset
+
+    cfg = tiny_config(tmp_path)
+    state = generate_dataset(cfg, store_path=str(tmp_path / "two.zarr"), workers=2, return_state=True)
+    assert_same_items(state.result(), tiny_store)
+    runs = [r for r in _task_runs(state.state_details.flow_run_id) if r.name.startswith("render-item-")]
+    assert len(runs) == 5 and all(r.state_type.value == "COMPLETED" for r in runs)
+    assert _max_overlap(runs) == 2  # both workers busy, and no task waiting while marked Running
