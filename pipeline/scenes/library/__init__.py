@@ -16,11 +16,13 @@ from pipeline.scenes.library.courtyard import author_courtyard
 from pipeline.scenes.library.glass_still_life import author_glass_still_life
 from pipeline.scenes.library.kitchen import author_kitchen
 from pipeline.scenes.library.living_room import author_living_room
+from pipeline.scenes.library.reading_room import author_reading_room
 
 #: name -> function writing the scene into a directory and returning its .usda path.
 BUILTIN_SCENES: dict[str, Callable[[str | Path], Path]] = {
     "living_room": author_living_room, "bathroom": author_bathroom, "kitchen": author_kitchen,
-    "courtyard": author_courtyard, "glass_still_life": author_glass_still_life}
+    "courtyard": author_courtyard, "glass_still_life": author_glass_still_life,
+    "reading_room": author_reading_room}
 SCENE_FILE = "scene.usda"
 
 _AUTHORED: dict[tuple[str, Path], Path] = {}
