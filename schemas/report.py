@@ -2,13 +2,25 @@
 
 Error metrics (``relmse``, ``mse``, ``mape``, ``flip``; lower is better) and similarity metrics
 (``ssim``, ``psnr``; higher is better) are per-image trimmed means (``MetricSettings.trim`` of
-the per-pixel values dropped at each end), then plain means over the items of a scene.
+the per-pixel values dropped at each end), then plain means over the items of a row. Headline
+numbers come from ``test`` items only; the model-size sweep selects on ``validation`` items;
+held-out items (a scene no split of the dataset has) are reported beside the test rows, marked.
 """
 from __future__ import annotations
+
+from typing import Literal
 
 from pydantic import Field
 
 from schemas.base import StrictModel
+
+#: Scene name of the rows aggregated over every test scene (items pooled).
+ALL_SCENES = "all"
+#: How a method fared on a stress case (``StabilityRow.verdict``), best first.
+Verdict = Literal["ok", "degraded", "non-finite", "not applicable", "crashed"]
+VERDICTS: tuple[str, ...] = ("ok", "degraded", "non-finite", "not applicable", "crashed")
+#: The verdicts that are failures of the method (``not applicable`` is a limit of its input).
+FAILURES: tuple[str, ...] = ("degraded", "non-finite", "crashed")
 
 
 class MetricSettings(StrictModel):
@@ -21,10 +33,28 @@ class MetricSettings(StrictModel):
     flip_ppd: float = Field(gt=0.0)
 
 
+class TimingSettings(StrictModel):
+    """Where ``seconds_per_mpx`` comes from: every method on one input of ``width`` x ``height``
+    pixels (``source``: which item, and how it was enlarged), median of up to ``repeats`` runs
+    within ``budget_s`` (at least one), after every method already ran on the evaluation inputs;
+    ``threads``: torch and OIDN CPU threads (None: torch's default); ``host``: the machine."""
+
+    width: int = Field(ge=1)
+    height: int = Field(ge=1)
+    spp: int = Field(ge=1)
+    source: str
+    repeats: int = Field(ge=1)
+    budget_s: float = Field(ge=0.0)
+    threads: int | None = None
+    host: str = ""
+
+
 class MethodInfo(StrictModel):
     """One method under evaluation. ``family``: input | baseline | oidn | model; ``device``: where
     it ran (and was timed); ``source``: checkpoint path of a model; ``params`` and
-    ``flops_per_mpx`` (convolution FLOPs per megapixel, 2 per multiply-add) for models."""
+    ``flops_per_mpx`` (convolution FLOPs per megapixel, 2 per multiply-add) for models;
+    ``same_as``: other modes whose outputs were identical to this one's on every input (to float
+    tolerance), reported once under this name."""
 
     name: str
     family: str
@@ -32,23 +62,55 @@ class MethodInfo(StrictModel):
     source: str | None = None
     params: int | None = Field(None, ge=0)
     flops_per_mpx: float | None = Field(None, ge=0.0)
+    same_as: list[str] = Field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        """``name``, or ``name = other = ...`` for a method standing for identical modes."""
+        return " = ".join([self.name, *self.same_as])
+
+
+class ItemInfo(StrictModel):
+    """One evaluated item: its split ('test', 'validation'; held-out items are 'test' items of a
+    scene the dataset never trains, validates or tests on), scene and reference. ``noise_floor``
+    is the reference's own estimated relMSE against the converged image; ``floor_source`` says
+    how it was estimated (the adaptive reference's estimate, or the item's half buffers at the
+    top rung scaled by spp to the reference's)."""
+
+    index: int
+    scene: str
+    split: str
+    held_out: bool = False
+    store: str = Field(description="dataset store holding the item")
+    reference_spp: int | None = None
+    noise_floor: float = Field(ge=0.0)
+    floor_source: str
 
 
 class ResultRow(StrictModel):
-    """One method on one scene at one total spp, averaged over the held-out items.
-    ``seconds_per_mpx`` is the median warm denoise wall time per megapixel (0 for the noisy
-    input). ``n_items`` is how many items were averaged. ``nonfinite_values`` counts NaN/inf
-    output values (pixels x channels, summed over items) and ``nonfinite_items`` the items with
-    any; metrics of those items are computed with the non-finite values replaced by 0, so a row
-    with ``nonfinite_items > 0`` is flagged, never silently clean. ``bias_relmse`` and
-    ``variance_relmse`` split a kernel-predicting model's error: its predicted kernels applied to
-    the reference give the bias (kernels * reference - reference), the rest is variance (output
-    - kernels * reference); None for other methods."""
+    """One method on one scene (or ``ALL_SCENES``: every test scene's items pooled) at one total
+    spp, averaged over ``n_items`` items. ``relmse_min``/``relmse_max``: over those items;
+    ``relmse_ci90``: bootstrap 90% interval of the mean relMSE (percentile method, None for one
+    item). ``noise_floor``: mean reference noise floor of the items; ``within_noise``: this row's
+    relMSE is within ``noise_floor`` of the best row of its (scene, spp), so the difference is not
+    significant. ``seconds_per_mpx``: the method's timing (``TimingSettings``; 0 for the noisy
+    input). ``nonfinite_values`` counts NaN/inf output values (pixels x channels, summed over
+    items) and ``nonfinite_items`` the items with any; their metrics are computed with the
+    non-finite values replaced by 0, so such a row is flagged, never silently clean.
+    ``bias_relmse`` and ``variance_relmse`` split a kernel-predicting model's error: its kernels
+    applied to the reference give the bias (kernels * reference - reference), the rest is
+    variance (output - kernels * reference); None for other methods."""
 
     method: str
     scene: str
+    held_out: bool = False
     spp: int = Field(ge=1)
     relmse: float
+    relmse_min: float
+    relmse_max: float
+    relmse_ci90: tuple[float, float] | None = None
+    noise_floor: float = Field(0.0, ge=0.0)
+    within_noise: bool = False
     mse: float
     mape: float
     ssim: float
@@ -62,6 +124,26 @@ class ResultRow(StrictModel):
     variance_relmse: float | None = None
 
 
+class ItemResultRow(StrictModel):
+    """One method on one item at one total spp (the numbers ``ResultRow`` averages; fields as
+    there)."""
+
+    method: str
+    item: int
+    scene: str
+    held_out: bool = False
+    spp: int = Field(ge=1)
+    relmse: float
+    mse: float
+    mape: float
+    ssim: float
+    psnr: float
+    flip: float
+    nonfinite: int = Field(0, ge=0)
+    bias_relmse: float | None = None
+    variance_relmse: float | None = None
+
+
 class StressCaseInfo(StrictModel):
     """One case of the stability suite: a real rendered item, corrupted or re-rendered."""
 
@@ -71,27 +153,31 @@ class StressCaseInfo(StrictModel):
 
 
 class StabilityRow(StrictModel):
-    """One method on one stress case. ``crashed``: it raised (``error`` holds the exception) or
-    returned a wrong shape; then ``relmse`` and ``seconds_per_mpx`` are None. ``nonfinite``:
-    NaN/inf output values; ``relmse`` is computed with them replaced by 0."""
+    """One method on one stress case. ``verdict``: ``ok``; ``degraded`` (relMSE above the noisy
+    input's on the case, ``input_relmse``, or a black/constant output where the reference is
+    not); ``non-finite`` (NaN/inf in the output; ``relmse`` is computed with them replaced by 0);
+    ``not applicable`` (the method cannot take this input; not run); ``crashed`` (it raised, or
+    returned a wrong shape). ``detail``: why, in one line (the error of a crash)."""
 
     method: str
     case: str
+    verdict: Verdict
+    detail: str | None = None
     relmse: float | None = None
+    input_relmse: float | None = None
     nonfinite: int = Field(0, ge=0)
-    crashed: bool = False
-    error: str | None = None
-    seconds_per_mpx: float | None = None
 
     @property
     def failed(self) -> bool:
-        return self.crashed or self.nonfinite > 0
+        return self.verdict in FAILURES
 
 
 class ModelSelectionRow(StrictModel):
-    """One model of the size sweep on one scene: its grid point, size, validation relMSE (mean
-    over the scene's validation items and total spps) and whether the selection rule chose it
-    (the smallest model by FLOPs within the tolerance of the scene's best)."""
+    """One model of the size sweep on one scene (or ``ALL_SCENES``): its grid point, size,
+    validation relMSE (mean over the scene's validation items and total spps; what the rule
+    selects on), whether the rule chose it (the smallest model by FLOPs within the tolerance of
+    the scene's best), and its test relMSE (reported, never selected on; None without test
+    items of the scene)."""
 
     scene: str
     model: str
@@ -101,6 +187,7 @@ class ModelSelectionRow(StrictModel):
     params: int = Field(ge=0)
     flops_per_mpx: float = Field(ge=0.0)
     val_relmse: float
+    test_relmse: float | None = None
     chosen: bool = False
 
 
@@ -109,19 +196,24 @@ class EvaluationReport(StrictModel):
     model: str | None = Field(None, description="checkpoint of the run's model (the first of ``models``)")
     models: dict[str, str] = Field(default_factory=dict, description="model method name -> checkpoint path")
     variant: str
-    items: list[int]
+    items: list[ItemInfo] = Field(description="every reported item (test and held-out), with its split")
+    selection_items: list[int] = Field(default_factory=list,
+                                       description="validation items the model-size sweep selected on")
     host: str = Field("", description="CPU (and GPU) of the machine the timings come from")
     metrics: MetricSettings | None = None
+    timing: TimingSettings | None = None
     methods: list[MethodInfo] = Field(default_factory=list)
     results: list[ResultRow]
+    per_item: list[ItemResultRow] = Field(default_factory=list)
     stress_cases: list[StressCaseInfo] = Field(default_factory=list)
     stability: list[StabilityRow] = Field(default_factory=list)
     selection_tolerance: float | None = Field(None, description="relative tolerance of the model selection")
     model_selection: list[ModelSelectionRow] = Field(default_factory=list)
+    notes: list[str] = Field(default_factory=list, description="what a reader must know (fallbacks taken)")
 
 
 class NightSummary(StrictModel):
-    """One method at one total spp on one night, averaged over scenes."""
+    """One method at one total spp on one night, over every test scene."""
 
     method: str
     spp: int
@@ -133,7 +225,7 @@ class NightSummary(StrictModel):
 
 class Night(StrictModel):
     """One nightly evaluation: its date (ISO), report files relative to the history directory,
-    summary numbers and the count of failing stability cells."""
+    summary numbers and the count of stability cells of denoisers (not the input) not ``ok``."""
 
     date: str
     report_json: str

@@ -105,12 +105,13 @@ def _half(samples: dict[str, np.ndarray], ladder: list[int]) -> dict[str, np.nda
 
 
 def synthetic_item(index: int, *, height: int = 32, width: int = 32, ladder: list[int] | None = None,
-                   split: str = "train", seed: int = 0, rects: int = 3) -> Item:
-    """One synthetic item; halves are (L, H, W, C) float32, the reference (H, W, 3) float32.
-    Deterministic in (seed, index)."""
+                   split: str = "train", seed: int = 0, rects: int = 3, scene: str = "synthetic") -> Item:
+    """One synthetic item of ``split`` ('train', 'validation' or 'test') and ``scene`` (recorded in
+    its attrs, as the renderer does); halves are (L, H, W, C) float32, the reference (H, W, 3)
+    float32. Deterministic in (seed, index)."""
     ladder = ladder or [1, 2, 4]
     rng = np.random.default_rng([seed, index])
     scene = _random_scene(rng, height, width, rects)
     halves = {h: _half(_samples(scene, rng, height, width, ladder[-1]), ladder) for h in ("A", "B")}
     return Item(index=index, ladder=list(ladder), halves=halves, reference=_reference(scene, height, width),
-                attrs={"split": split, "synthetic": True})
+                attrs={"split": split, "scene": scene, "synthetic": True})

@@ -65,10 +65,16 @@ def available(models: list[ModelSpec], device: str = "cpu", oidn_threads: int = 
     return [*baseline_entries(device), *oidn_entries(oidn_threads), *(model_entry(s, device) for s in models)]
 
 
-def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:
-    """The entries a name is selected for by the last pattern matching it ('!glob' deselects), in
-    ``entries`` order. A selecting pattern that matches nothing is an error naming the choices."""
-    names = [e.method.name for e in entries]
+def registered_names(model_names: list[str]) -> list[str]:
+    """Every method name a selection can match, in report order, without loading a checkpoint:
+    the input, baselines, OIDN modes and the given model names."""
+    return [e.method.name for e in (*baseline_entries(), *oidn_entries())] + list(model_names)
+
+
+def select_names(names: list[str], patterns: list[str]) -> list[str]:
+    """The names selected by the last pattern matching them ('!glob' deselects), in ``names``
+    order. A selecting pattern that matches nothing is a ``ValueError`` naming it and every known
+    name."""
     if len(set(names)) != len(names):
         raise ValueError(f"method names must be unique, got {names}")
     chosen: set[str] = set()
@@ -80,5 +86,11 @@ def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:
         elif hits:
             chosen |= hits
         else:
-            raise ValueError(f"method pattern {p!r} matches nothing; available: {', '.join(names)}")
+            raise ValueError(f"method pattern {p!r} matches no method; known methods: {', '.join(names)}")
+    return [n for n in names if n in chosen]
+
+
+def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:
+    """The entries ``select_names`` picks by their method names."""
+    chosen = set(select_names([e.method.name for e in entries], patterns))
     return [e for e in entries if e.method.name in chosen]

@@ -1,24 +1,60 @@
-"""Report charts as PNG data URIs (matplotlib, Agg canvas: no display, no global pyplot state).
+"""Report charts as figures and PNG data URIs (matplotlib, Agg canvas: no display, no global
+pyplot state).
 
-Rows are averaged over scenes where a chart has no scene axis. Untimed methods (0 s/Mpx, the
-noisy input) cannot sit on a log time axis; they are drawn as dashed horizontal lines.
+Every figure uses matplotlib's constrained layout with the legend outside the axes, so axis
+labels, tick labels and the legend lie inside the saved image. Each method family has its own
+marker shape; trained models are drawn larger, with thicker lines, on top. Untimed methods (0
+s/Mpx, the noisy input) cannot sit on a log time axis: they are dashed horizontal lines. The
+reference noise floor (``ResultRow.noise_floor``) is a grey dotted line on relMSE axes.
 """
 from __future__ import annotations
 
 import base64
 import io
-from collections import defaultdict
+from dataclasses import dataclass
 
 import numpy as np
-from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullLocator
 
-from schemas.report import Night, ResultRow
+from pipeline.evaluate.summary import summary_rows
+from schemas.report import ALL_SCENES, MethodInfo, Night, ResultRow
 
 #: (ResultRow field, axis label, higher is better) of the accuracy-against-speed panels.
 SPEED_PANELS = (("relmse", "relMSE", False), ("ssim", "SSIM", True), ("flip", "FLIP (HDR)", False))
+#: Marker per method family (unknown families: a diamond).
+FAMILY_MARKERS = {"input": "X", "baseline": "s", "oidn": "^", "model": "*"}
+#: Colours of trained models (saturated, first) and of every other method.
+MODEL_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e")
+OTHER_COLORS = ("#7f7f7f", "#8c564b", "#bcbd22", "#17becf", "#e377c2", "#aec7e8", "#98df8a", "#c49c94",
+                "#dbdb8d", "#9edae5", "#c5b0d5", "#f7b6d2", "#ffbb78", "#393b79", "#637939", "#843c39")
+FLOOR_STYLE = {"color": "0.4", "ls": ":", "lw": 1.5}
+
+
+@dataclass(frozen=True)
+class Style:
+    """How one method is drawn."""
+
+    color: str
+    marker: str
+    size: float
+    linewidth: float
+    zorder: int
+
+
+def method_styles(methods: list[MethodInfo]) -> dict[str, Style]:
+    """A stable style per method, in order: family marker, models highlighted."""
+    out, models, others = {}, 0, 0
+    for m in methods:
+        if m.family == "model":
+            out[m.name] = Style(MODEL_COLORS[models % len(MODEL_COLORS)], "*", 14.0, 2.5, 5)
+            models += 1
+        else:
+            out[m.name] = Style(OTHER_COLORS[others % len(OTHER_COLORS)], FAMILY_MARKERS.get(m.family, "D"), 6.0,
+                                1.2, 3)
+            others += 1
+    return out
 
 
 def figure_uri(fig: Figure, dpi: int = 100) -> str:
@@ -27,29 +63,19 @@ def figure_uri(fig: Figure, dpi: int = 100) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-#: Width (inches) kept right of the axes for the legend.
-LEGEND_WIDTH = 2.2
-
-
 def _figure(width: float, height: float) -> Figure:
-    """A figure with ``LEGEND_WIDTH`` inches added on the right (fixed margins: cheaper to draw
-    than matplotlib's constrained layout)."""
-    fig = Figure(figsize=(width + LEGEND_WIDTH, height))
+    fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=0.6 / (width + LEGEND_WIDTH), right=width / (width + LEGEND_WIDTH), bottom=0.15,
-                        top=0.9, wspace=0.35, hspace=0.45)
     return fig
 
 
-def _legend(fig: Figure, ax) -> None:
-    handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper right", fontsize="small", frameon=False)
-
-
-def method_colors(methods: list[str]) -> dict[str, tuple]:
-    """A stable colour per method, in order (tab20, cycling)."""
-    cmap = colormaps["tab20"]
-    return {m: cmap(i % 20) for i, m in enumerate(methods)}
+def _legend(fig: Figure, axes) -> None:
+    """One legend for the figure, outside the axes on the right, from every panel's entries."""
+    entries: dict[str, object] = {}
+    for ax in np.ravel(axes):
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside right upper", fontsize="small", frameon=False)
 
 
 def pareto_front(xs: list[float], ys: list[float], higher_is_better: bool = False) -> list[int]:
@@ -64,73 +90,78 @@ def pareto_front(xs: list[float], ys: list[float], higher_is_better: bool = Fals
     return front
 
 
-def scene_means(rows: list[ResultRow], spp: int) -> dict[str, dict[str, float]]:
-    """Method -> field -> mean over scenes at ``spp``, methods in row order."""
-    acc: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    for r in rows:
-        if r.spp == spp:
-            for field in ("relmse", "ssim", "flip", "seconds_per_mpx"):
-                acc[r.method][field].append(getattr(r, field))
-    return {m: {f: float(np.mean(v)) for f, v in d.items()} for m, d in acc.items()}
-
-
-def speed_accuracy_uri(rows: list[ResultRow], spp: int, colors: dict[str, tuple]) -> str:
-    """One panel per metric: x = seconds per megapixel (log), y = the metric, one point per
-    method, the Pareto front as a line."""
-    means = scene_means(rows, spp)
-    fig = _figure(4.2 * len(SPEED_PANELS), 3.6)
+def speed_accuracy_figure(rows: list[ResultRow], spp: int, styles: dict[str, Style]) -> Figure:
+    """One panel per metric on the test summary rows at ``spp``: x = seconds per megapixel (log),
+    y = the metric, one point per method, the Pareto front as a line, the noise floor on relMSE."""
+    at = [r for r in summary_rows(rows) if r.spp == spp]
+    fig = _figure(4.0 * len(SPEED_PANELS) + 2.5, 3.8)
     axes = fig.subplots(1, len(SPEED_PANELS))
-    timed = [m for m in means if means[m]["seconds_per_mpx"] > 0]
+    timed = [r for r in at if r.seconds_per_mpx > 0]
     for ax, (field, label, higher) in zip(axes, SPEED_PANELS):
-        for m in means:
-            if m not in timed:
-                ax.axhline(means[m][field], color=colors[m], ls="--", lw=1, label=f"{m} (untimed)")
-        xs = [means[m]["seconds_per_mpx"] for m in timed]
-        ys = [means[m][field] for m in timed]
-        for m, x, y in zip(timed, xs, ys):
-            ax.scatter([x], [y], color=colors[m], s=36, zorder=3, label=m)
+        for r in at:
+            s = styles[r.method]
+            if r.seconds_per_mpx <= 0:
+                ax.axhline(getattr(r, field), color=s.color, ls="--", lw=s.linewidth, label=f"{r.method} (untimed)")
+            else:
+                ax.plot([r.seconds_per_mpx], [getattr(r, field)], ls="none", marker=s.marker, ms=s.size,
+                        color=s.color, zorder=s.zorder, label=r.method)
+        xs, ys = [r.seconds_per_mpx for r in timed], [getattr(r, field) for r in timed]
         front = pareto_front(xs, ys, higher)
         if front:
             ax.plot([xs[i] for i in front], [ys[i] for i in front], color="k", lw=1, alpha=0.6, label="Pareto front")
-        ax.set(xscale="log", xlabel="seconds per megapixel", ylabel=label, title=f"{label} at {spp} spp")
         if field == "relmse":
             ax.set_yscale("log")
+            if at:
+                ax.axhline(at[0].noise_floor, **FLOOR_STYLE, label="reference noise floor")
+        ax.set(xscale="log", xlabel="seconds per megapixel", ylabel=label, title=f"{label} at {spp} spp")
         ax.grid(True, which="both", alpha=0.3)
-    _legend(fig, axes[0])
-    return figure_uri(fig)
+    _legend(fig, axes)
+    return fig
 
 
-def error_spp_uri(rows: list[ResultRow], colors: dict[str, tuple]) -> str:
-    """relMSE against spp, log-log, one panel per scene, one line per method."""
-    scenes = list(dict.fromkeys(r.scene for r in rows))
-    cols = min(len(scenes), 3)
-    nrows = -(-len(scenes) // cols)
-    fig = _figure(5.0 * cols, 3.6 * nrows)
+def _scene_title(row: ResultRow) -> str:
+    if row.held_out:
+        return f"{row.scene} (held out)"
+    return "all test scenes" if row.scene == ALL_SCENES else row.scene
+
+
+def error_spp_figure(rows: list[ResultRow], styles: dict[str, Style]) -> Figure:
+    """relMSE against spp, log-log, one panel per scene (test scenes, all of them pooled, then
+    held-out scenes), one line per method, the reference noise floor dotted."""
+    panels = list(dict.fromkeys((r.scene, r.held_out) for r in rows))
+    cols = min(len(panels), 3)
+    nrows = -(-len(panels) // cols)
+    fig = _figure(4.6 * cols + 2.5, 3.6 * nrows)
     axes = fig.subplots(nrows, cols, squeeze=False).ravel()
-    for ax, scene in zip(axes, scenes):
-        for method in dict.fromkeys(r.method for r in rows):
-            pts = sorted((r.spp, r.relmse) for r in rows if r.scene == scene and r.method == method)
-            ax.plot(*zip(*pts), marker="o", ms=3, color=colors[method], label=method)
-        spps = sorted({r.spp for r in rows if r.scene == scene})
-        ax.set(xscale="log", yscale="log", xlabel="spp", ylabel="relMSE", title=scene)
+    for ax, (scene, held_out) in zip(axes, panels):
+        mine = [r for r in rows if (r.scene, r.held_out) == (scene, held_out)]
+        for method in dict.fromkeys(r.method for r in mine):
+            s = styles[method]
+            pts = sorted((r.spp, r.relmse) for r in mine if r.method == method)
+            ax.plot(*zip(*pts), marker=s.marker, ms=s.size * 0.7, lw=s.linewidth, color=s.color, zorder=s.zorder,
+                    label=method)
+        floor = sorted({(r.spp, r.noise_floor) for r in mine})
+        ax.plot(*zip(*floor), **FLOOR_STYLE, label="reference noise floor")
+        spps = sorted({r.spp for r in mine})
+        ax.set(xscale="log", yscale="log", xlabel="spp", ylabel="relMSE", title=_scene_title(mine[0]))
         ax.set_xticks(spps, [str(s) for s in spps])
         ax.xaxis.set_minor_locator(NullLocator())
         ax.grid(True, which="both", alpha=0.3)
-    for ax in axes[len(scenes):]:
+    for ax in axes[len(panels):]:
         ax.set_visible(False)
-    _legend(fig, axes[0])
-    return figure_uri(fig)
+    _legend(fig, axes[: len(panels)])
+    return fig
 
 
-def trend_uri(nights: list[Night]) -> str:
+def trend_figure(nights: list[Night]) -> Figure:
     """relMSE per night, one panel per spp, one line per method (dates in order)."""
     dates = [n.date for n in nights]
     spps = sorted({s.spp for n in nights for s in n.summary})
     methods = list(dict.fromkeys(s.method for n in nights for s in n.summary))
-    colors = method_colors(methods)
+    colors = {m: OTHER_COLORS[i % len(OTHER_COLORS)] for i, m in enumerate(methods)}
     cols = min(len(spps), 3) or 1
     nrows = max(1, -(-len(spps) // cols))
-    fig = _figure(4.6 * cols, 3.4 * nrows)
+    fig = _figure(4.6 * cols + 2.5, 3.6 * nrows)
     axes = fig.subplots(nrows, cols, squeeze=False).ravel()
     for ax, spp in zip(axes, spps):
         for m in methods:
@@ -142,5 +173,5 @@ def trend_uri(nights: list[Night]) -> str:
         ax.grid(True, which="both", alpha=0.3)
     for ax in axes[len(spps):]:
         ax.set_visible(False)
-    _legend(fig, axes[0])
-    return figure_uri(fig)
+    _legend(fig, axes[: max(len(spps), 1)])
+    return fig

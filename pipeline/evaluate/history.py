@@ -16,8 +16,9 @@ import html
 from pathlib import Path
 
 from pipeline.core import atomic
-from pipeline.evaluate.charts import scene_means, trend_uri
+from pipeline.evaluate.charts import figure_uri, trend_figure
 from pipeline.evaluate.report import HTML_NAME
+from pipeline.evaluate.summary import denoiser_cells, summary_rows
 from schemas.report import EvaluationReport, History, Night, NightSummary
 
 HISTORY_NAME = "history.json"
@@ -26,13 +27,10 @@ NIGHTS_DIR = "nights"
 
 
 def summarize(report: EvaluationReport) -> list[NightSummary]:
-    """Per (method, spp), means over scenes."""
-    out = []
-    for spp in sorted({r.spp for r in report.results}):
-        for method, m in scene_means(report.results, spp).items():
-            out.append(NightSummary(method=method, spp=spp, relmse=m["relmse"], ssim=m["ssim"], flip=m["flip"],
-                                    seconds_per_mpx=m["seconds_per_mpx"]))
-    return out
+    """Per (method, spp), the test summary rows (``summary_rows``)."""
+    return [NightSummary(method=r.method, spp=r.spp, relmse=r.relmse, ssim=r.ssim, flip=r.flip,
+                         seconds_per_mpx=r.seconds_per_mpx)
+            for r in sorted(summary_rows(report.results), key=lambda r: r.spp)]
 
 
 def load_history(history_dir: str) -> History:
@@ -50,12 +48,13 @@ def render_index(history: History) -> str:
         top = f"{html.escape(best.method)} {best.relmse:.4g} at {best.spp} spp" if best else ""
         rows.append(f"<tr><td>{html.escape(n.date)}</td><td>{page}<a href='{html.escape(n.report_json)}'>json</a></td>"
                     f"<td>{top}</td><td>{fails}</td></tr>")
-    chart = f"<img src='{trend_uri(history.nights)}' alt='relMSE per night'>" if history.nights else ""
+    chart = f"<img src='{figure_uri(trend_figure(history.nights))}' alt='relMSE per night'>" if history.nights else ""
     return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>Nightly evaluations</title>"
             "<style>body{font-family:sans-serif;margin:1.5em}table{border-collapse:collapse}"
             "td,th{border:1px solid #bbb;padding:.2em .6em}img{max-width:100%}</style></head><body>"
             f"<h1>Nightly evaluations ({len(history.nights)})</h1>{chart}"
-            "<table><tr><th>date</th><th>files</th><th>best at the highest spp</th><th>stability failures</th></tr>"
+            "<table><tr><th>date</th><th>files</th><th>best at the highest spp</th>"
+            "<th>stability failures (denoisers)</th></tr>"
             f"{''.join(rows)}</table></body></html>")
 
 
@@ -74,8 +73,8 @@ def append_night(history_dir: str, report_json_path: str, date: dt.date | str) -
         atomic.copy_file(src.parent / HTML_NAME, night_dir / HTML_NAME)
         page = (night_dir / HTML_NAME).relative_to(root).as_posix()
     night = Night(date=day, report_json=(night_dir / src.name).relative_to(root).as_posix(), report_html=page,
-                  summary=summarize(report), stability_failures=sum(r.failed for r in report.stability),
-                  stability_cells=len(report.stability))
+                  summary=summarize(report), stability_failures=sum(r.failed for r in denoiser_cells(report)),
+                  stability_cells=len(denoiser_cells(report)))
     history = load_history(history_dir)
     history.nights = sorted([n for n in history.nights if n.date != day] + [night], key=lambda n: n.date)
     atomic.write_text(root / HISTORY_NAME, history.model_dump_json(indent=2))

@@ -1,4 +1,4 @@
-"""Methods under evaluation and their timing.
+"""Methods under evaluation.
 
 A method maps full buffers at one total spp (``Item.buffers(spp)``: name -> (H, W, C) float32,
 linear HDR) to an (H, W, 3) linear HDR image. A method with ``halves=True`` also needs the item's
@@ -7,8 +7,6 @@ two half buffers: ``method_inputs`` then adds them under the keys ``A/<name>`` a
 """
 from __future__ import annotations
 
-import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -74,20 +72,3 @@ def nfor_method(params: NforParams | None = None, device: str | None = "cpu", na
         return nfor(*split_halves(buffers), params, device).color
 
     return Method(name, run, halves=True)
-
-
-def time_method(method: Method, buffers: Buffers, repeats: int) -> tuple[np.ndarray, float]:
-    """Run ``method`` once to warm up, then ``repeats`` timed runs. Returns the last output and the
-    median wall time in seconds per megapixel (0.0 for an untimed method)."""
-    if repeats < 1:
-        raise ValueError(f"repeats must be >= 1, got {repeats}")
-    if not method.timed:
-        return method.fn(buffers), 0.0
-    h, w = buffers["color"].shape[:2]
-    out = method.fn(buffers)
-    seconds = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = method.fn(buffers)
-        seconds.append(time.perf_counter() - t0)
-    return out, statistics.median(seconds) / (h * w / 1e6)

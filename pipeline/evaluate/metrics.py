@@ -7,11 +7,9 @@ the floor(t * n) smallest and largest of the n per-pixel values are dropped (t =
 - ``relmse`` = (x - y)^2 / (y^2 + 0.01), ``mse`` = (x - y)^2, ``mape`` = |x - y| / (|y| + 0.01),
   on linear values.
 - ``ssim`` and ``psnr`` are computed on ``metric_tonemap`` (``clip(x, 0, 1) ** (1/2.2)``), data
-  range 1. SSIM follows Wang et al. 2004: 11x11 Gaussian window, sigma 1.5, K1 = 0.01,
-  K2 = 0.03, population covariances, symmetric ("reflect") border handling, the map taken over
-  pixels at least 5 from the border. Untrimmed, this equals
-  ``skimage.metrics.structural_similarity(gaussian_weights=True, sigma=1.5,
-  use_sample_covariance=False, data_range=1, channel_axis=-1)``.
+  range 1. SSIM is scikit-image's ``structural_similarity`` (Wang et al. 2004: Gaussian window,
+  sigma 1.5, K1 = 0.01, K2 = 0.03, population covariances), its per-pixel map averaged over
+  channels and trimmed over pixels at least 5 from the border (untrimmed: scikit-image's mean).
 - ``psnr`` = 10 log10(1 / MSE) of the tone-mapped images, capped at ``PSNR_CAP_DB`` so identical
   images stay finite in JSON.
 - ``flip`` is HDR-FLIP (Andersson et al. 2021, ``flip_evaluator``) on a fixed exposure range
@@ -26,6 +24,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
+from skimage.metrics import structural_similarity
 
 from pipeline.core.tonemap import metric_tonemap
 from schemas.run import FlipConfig
@@ -34,7 +33,6 @@ EPS = 0.01
 PSNR_CAP_DB = 100.0
 SSIM_SIGMA = 1.5
 SSIM_RADIUS = 5  # int(3.5 * sigma + 0.5): the window is 11 x 11
-SSIM_K1, SSIM_K2 = 0.01, 0.03
 
 
 def _import_flip() -> ModuleType:
@@ -108,38 +106,17 @@ def psnr(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     return PSNR_CAP_DB if err <= 10.0 ** (-PSNR_CAP_DB / 10.0) else float(10.0 * np.log10(1.0 / err))
 
 
-def _gaussian_kernel() -> np.ndarray:
-    t = np.arange(-SSIM_RADIUS, SSIM_RADIUS + 1, dtype=np.float64)
-    k = np.exp(-0.5 * (t / SSIM_SIGMA) ** 2)
-    return k / k.sum()
-
-
-def _blur(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Separable Gaussian blur of (H, W, C) over H and W, symmetric padding; same shape."""
-    r = len(kernel) // 2
-    h, w = img.shape[:2]
-    p = np.pad(img, ((r, r), (0, 0), (0, 0)), mode="symmetric")
-    img = sum(k * p[i : i + h] for i, k in enumerate(kernel))
-    p = np.pad(img, ((0, 0), (r, r), (0, 0)), mode="symmetric")
-    return sum(k * p[:, i : i + w] for i, k in enumerate(kernel))
-
-
 def ssim(x: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
-    """Mean SSIM of tone-mapped ``x`` against tone-mapped ``y``; images at least 11 x 11."""
+    """Mean SSIM of tone-mapped ``x`` against tone-mapped ``y`` (scikit-image's map, channels
+    averaged, ``SSIM_RADIUS`` border pixels dropped); images at least 11 x 11."""
     x, y = _pair(x, y)
-    if min(x.shape[:2]) < 2 * SSIM_RADIUS + 1:
-        side = 2 * SSIM_RADIUS + 1
+    side = 2 * SSIM_RADIUS + 1
+    if min(x.shape[:2]) < side:
         raise ValueError(f"SSIM needs images of at least {side} x {side}, got {x.shape[:2]}")
-    x, y = metric_tonemap(x), metric_tonemap(y)
-    k = _gaussian_kernel()
-    ux, uy = _blur(x, k), _blur(y, k)
-    vx = _blur(x * x, k) - ux * ux
-    vy = _blur(y * y, k) - uy * uy
-    vxy = _blur(x * y, k) - ux * uy
-    c1, c2 = SSIM_K1**2, SSIM_K2**2
-    s = (2 * ux * uy + c1) * (2 * vxy + c2) / ((ux**2 + uy**2 + c1) * (vx + vy + c2))
+    _, full = structural_similarity(metric_tonemap(x), metric_tonemap(y), gaussian_weights=True, sigma=SSIM_SIGMA,
+                                    use_sample_covariance=False, data_range=1.0, channel_axis=-1, full=True)
     r = SSIM_RADIUS
-    return trimmed_mean(s[r:-r, r:-r].mean(axis=-1), trim)
+    return trimmed_mean(full[r:-r, r:-r].mean(axis=-1), trim)
 
 
 def flip_map(x: np.ndarray, y: np.ndarray, cfg: FlipConfig) -> np.ndarray:

@@ -11,17 +11,27 @@ from PIL import Image
 
 from pipeline.core import atomic
 from pipeline.core.tonemap import to_srgb8
-from pipeline.evaluate.charts import error_spp_uri, method_colors, speed_accuracy_uri
-from pipeline.evaluate.crops import worst_window
+from pipeline.evaluate.charts import error_spp_figure, figure_uri, method_styles, speed_accuracy_figure
+from pipeline.evaluate.crops import ERROR_MAP_RANGE, error_map, worst_window
 from pipeline.evaluate.metrics import relmse
 from pipeline.evaluate.run import Strip, finite
-from pipeline.evaluate.summary import format_cell, headline, stability_line
-from schemas.report import EvaluationReport, ResultRow, StabilityRow
+from pipeline.evaluate.summary import (
+    format_best,
+    format_cell,
+    headline,
+    stability_line,
+    summary_rows,
+    verdict_counts,
+)
+from schemas.report import ALL_SCENES, VERDICTS, EvaluationReport, MethodInfo, ResultRow, StabilityRow
 from schemas.run import EvaluationConfig
 
 HTML_NAME = "report.html"
 JSON_NAME = "report.json"
 DEFAULT_CROP = EvaluationConfig().crop_size
+#: Background colour of each stability verdict in the matrix.
+VERDICT_COLORS = {"ok": "#d9f2d9", "degraded": "#ffe0b3", "non-finite": "#ffc2c2", "not applicable": "#e6e6e6",
+                  "crashed": "#ff8080"}
 
 _CSS = """
 body { font-family: sans-serif; margin: 1.5em; }
@@ -30,6 +40,7 @@ td, th { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
 td.t, th.t { text-align: left; }
 .best { font-weight: bold; }
 .bad { color: #c00; font-weight: bold; }
+.model { background: #fff3f3; }
 .strip { display: flex; flex-wrap: wrap; gap: 0.5em; margin-bottom: 1em; }
 figure { margin: 0; text-align: center; font-size: 0.8em; }
 figure img { width: 128px; image-rendering: pixelated; display: block; }
@@ -51,17 +62,43 @@ def _num(v: float | None, fmt: str) -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
+def _scene(scene: str, held_out: bool) -> str:
+    if held_out:
+        return f"{scene} (held out)"
+    return "all test scenes" if scene == ALL_SCENES else scene
+
+
 def _meta(report: EvaluationReport) -> str:
     models = ", ".join(f"{_esc(n)} = <code>{_esc(p)}</code>" for n, p in report.models.items()) or "none"
-    m = report.metrics
+    m, t = report.metrics, report.timing
     settings = ""
     if m is not None:
         start, stop, count = m.flip_exposures
         settings = (f"<br>metrics: per-image trimmed means, {m.trim:.2%} of per-pixel values dropped at each end; "
                     f"HDR-FLIP exposures {start:g} to {stop:g} stops ({count}), {m.flip_ppd:g} ppd")
+    timing = ""
+    if t is not None:
+        timing = (f"<br>timing: every method on one {t.width} x {t.height} input ({_esc(t.source)}, {t.spp} spp), "
+                  f"median of up to {t.repeats} runs within {t.budget_s:g} s, after every method ran on every "
+                  f"evaluation input; {t.threads or 'default'} CPU threads (torch, OIDN)")
+    notes = "".join(f"<br><b>note:</b> {_esc(n)}" for n in report.notes)
     return (f"<p>store: <code>{_esc(report.store)}</code><br>models: {models}<br>"
-            f"variant: <code>{_esc(report.variant)}</code><br>host: {_esc(report.host or 'unknown')}<br>"
-            f"items ({len(report.items)}): {', '.join(str(i) for i in report.items)}{settings}</p>")
+            f"variant: <code>{_esc(report.variant)}</code><br>host: {_esc(report.host or 'unknown')}"
+            f"{timing}{settings}{notes}</p>")
+
+
+def _items(report: EvaluationReport) -> str:
+    """Which items are in which split, with their references and noise floors."""
+    head = ("<tr><th>item</th><th class=t>split</th><th class=t>scene</th><th>reference spp</th>"
+            "<th>noise floor (relMSE)</th><th class=t>floor estimated from</th></tr>")
+    body = "".join(
+        f"<tr><td>{i.index}</td><td class=t>{'test, held out' if i.held_out else _esc(i.split)}</td>"
+        f"<td class=t>{_esc(i.scene)}</td><td>{_num(i.reference_spp, 'd')}</td><td>{i.noise_floor:.3g}</td>"
+        f"<td class=t>{_esc(i.floor_source)}</td></tr>" for i in report.items)
+    chosen = ", ".join(str(i) for i in report.selection_items)
+    selection = (f"<p>Model-size selection used the validation items {chosen} only; nothing reported here was "
+                 "selected on.</p>" if report.selection_items else "")
+    return f"<table>{head}{body}</table>{selection}"
 
 
 def _headline(report: EvaluationReport) -> str:
@@ -69,61 +106,82 @@ def _headline(report: EvaluationReport) -> str:
     head = "<tr><th>spp</th>" + "".join(f"<th>{_esc(m)}</th>" for m in h.methods) + "<th class=t>best</th></tr>"
     body = []
     for spp in h.spps:
-        cells = "".join(f"<td>{format_cell(*h.cells[(m, spp)]) if (m, spp) in h.cells else 'n/a'}</td>"
+        cells = "".join(f"<td>{format_cell(h.cells[(m, spp)]) if (m, spp) in h.cells else 'n/a'}</td>"
                         for m in h.methods)
-        name, err = h.best[spp]
-        body.append(f"<tr><td>{spp}</td>{cells}<td class=t>{_esc(name)} ({err:.4g})</td></tr>")
-    return f"<table>{head}{''.join(body)}</table><p>{_esc(stability_line(report))}</p>"
+        body.append(f"<tr><td>{spp}</td>{cells}<td class=t>{_esc(format_best(h.best[spp]))}</td></tr>")
+    return (f"<p>Test items, {_esc(_scene(h.scene, False))}: mean relMSE (time at the stated size). Best: the lowest "
+            "relMSE, and after '~' every method within the reference noise floor of it (not significantly "
+            f"different).</p><table>{head}{''.join(body)}</table><p>{_esc(stability_line(report))}</p>")
 
 
-def _results(rows: list[ResultRow]) -> str:
-    best: dict[tuple[str, int], float] = {}
-    for r in rows:
-        best[(r.scene, r.spp)] = min(best.get((r.scene, r.spp), np.inf), r.relmse)
-    head = ("<tr><th class=t>method</th><th class=t>scene</th><th>spp</th><th>relMSE</th><th>MSE</th><th>MAPE</th>"
-            "<th>SSIM</th><th>PSNR (dB)</th><th>FLIP</th><th>bias relMSE</th><th>variance relMSE</th>"
-            "<th>s / Mpx</th><th>items</th><th>non-finite</th></tr>")
+def _results(rows: list[ResultRow], families: dict[str, str]) -> str:
+    head = ("<tr><th class=t>method</th><th class=t>scene</th><th>spp</th><th>relMSE</th><th>min</th><th>max</th>"
+            "<th>90% interval</th><th>noise floor</th><th>MSE</th><th>MAPE</th><th>SSIM</th><th>PSNR (dB)</th>"
+            "<th>FLIP</th><th>bias relMSE</th><th>variance relMSE</th><th>s / Mpx</th><th>items</th>"
+            "<th>non-finite</th></tr>")
     body = []
     for r in rows:
-        rel = "best" if r.relmse == best[(r.scene, r.spp)] else ""
         bad = "<td>0</td>"
         if r.nonfinite_items:
             bad = f"<td class=bad>{r.nonfinite_values} values, {r.nonfinite_items} of {r.n_items} items</td>"
+        ci = "n/a" if r.relmse_ci90 is None else f"{r.relmse_ci90[0]:.4g} to {r.relmse_ci90[1]:.4g}"
+        cls = " class=model" if families.get(r.method) == "model" else ""
         body.append(
-            f"<tr><td class=t>{_esc(r.method)}</td><td class=t>{_esc(r.scene)}</td><td>{r.spp}</td>"
-            f"<td class='{rel}'>{r.relmse:.4g}</td><td>{r.mse:.4g}</td><td>{r.mape:.4g}</td><td>{r.ssim:.4f}</td>"
-            f"<td>{r.psnr:.2f}</td><td>{r.flip:.4f}</td><td>{_num(r.bias_relmse, '.4g')}</td>"
-            f"<td>{_num(r.variance_relmse, '.4g')}</td><td>{r.seconds_per_mpx:.3g}</td><td>{r.n_items}</td>{bad}</tr>"
-        )
-    return "<table>" + head + "".join(body) + "</table>"
+            f"<tr{cls}><td class=t>{_esc(r.method)}</td><td class=t>{_esc(_scene(r.scene, r.held_out))}</td>"
+            f"<td>{r.spp}</td><td class='{'best' if r.within_noise else ''}'>{r.relmse:.4g}</td>"
+            f"<td>{r.relmse_min:.4g}</td><td>{r.relmse_max:.4g}</td><td>{ci}</td><td>{r.noise_floor:.3g}</td>"
+            f"<td>{r.mse:.4g}</td><td>{r.mape:.4g}</td><td>{r.ssim:.4f}</td><td>{r.psnr:.2f}</td><td>{r.flip:.4f}</td>"
+            f"<td>{_num(r.bias_relmse, '.4g')}</td><td>{_num(r.variance_relmse, '.4g')}</td>"
+            f"<td>{r.seconds_per_mpx:.3g}</td><td>{r.n_items}</td>{bad}</tr>")
+    return ("<p>Bold: relMSE within the reference noise floor of the lowest of its scene and spp (differences "
+            "among the bold ones are not significant). Min, max and the bootstrap 90% interval of the mean are "
+            f"over the row's items.</p><table>{head}{''.join(body)}</table>")
+
+
+def _per_item(report: EvaluationReport) -> str:
+    """relMSE of every method on every item and spp, one row per (item, spp)."""
+    methods = list(dict.fromkeys(r.method for r in report.per_item))
+    floors = {(i.held_out, i.index): i.noise_floor for i in report.items}
+    cell = {(r.held_out, r.item, r.spp, r.method): r.relmse for r in report.per_item}
+    keys = list(dict.fromkeys((r.held_out, r.item, r.scene, r.spp) for r in report.per_item))
+    head = ("<tr><th>item</th><th class=t>scene</th><th>spp</th><th>noise floor</th>"
+            + "".join(f"<th>{_esc(m)}</th>" for m in methods) + "</tr>")
+    body = "".join(
+        f"<tr><td>{item}</td><td class=t>{_esc(_scene(scene, held))}</td><td>{spp}</td>"
+        f"<td>{floors[(held, item)]:.3g}</td>"
+        + "".join(f"<td>{cell[(held, item, spp, m)]:.4g}</td>" for m in methods) + "</tr>"
+        for held, item, scene, spp in keys)
+    return f"<p>relMSE per item.</p><table>{head}{body}</table>"
 
 
 def _figure(img: np.ndarray, caption: str) -> str:
     """One labelled image; ``caption`` is HTML."""
-    return f"<figure><img src='{_png_uri(to_srgb8(img))}' alt=''><figcaption>{caption}</figcaption></figure>"
+    return f"<figure><img src='{_png_uri(img)}' alt=''><figcaption>{caption}</figcaption></figure>"
 
 
 def _crops(strip: Strip, size: int) -> str:
     """The worst window of the noisy input: noisy | other methods in order | reference, each with
-    its relMSE over the crop."""
+    its relMSE over the crop, and below each its error heat map."""
     names = sorted(strip.outputs, key=lambda n: n != "noisy")
     y0, y1, x0, x1 = worst_window(strip.outputs.get("noisy", strip.reference), strip.reference, size)
     ref = strip.reference[y0:y1, x0:x1]
-    cells = [_figure(strip.outputs[n][y0:y1, x0:x1],
-                     f"{_esc(n)}<br>relMSE {relmse(finite(strip.outputs[n][y0:y1, x0:x1]), ref):.4g}")
-             for n in names]
-    cells.append(_figure(ref, "reference<br>&nbsp;"))
-    title = f"item {strip.item} ({_esc(strip.scene)}), {strip.spp} spp, crop y {y0}:{y1}, x {x0}:{x1}"
-    return f"<h3>{title}</h3><div class=strip>{''.join(cells)}</div>"
+    crops = {n: strip.outputs[n][y0:y1, x0:x1] for n in names}
+    cells = [_figure(to_srgb8(c), f"{_esc(n)}<br>relMSE {relmse(finite(c), ref):.4g}") for n, c in crops.items()]
+    cells.append(_figure(to_srgb8(ref), "reference<br>&nbsp;"))
+    maps = [_figure(error_map(finite(c), ref), f"{_esc(n)} error") for n, c in crops.items()]
+    lo, hi = ERROR_MAP_RANGE
+    title = (f"item {strip.item} ({_esc(_scene(strip.scene, strip.held_out))}), {strip.spp} spp, "
+             f"crop y {y0}:{y1}, x {x0}:{x1}")
+    return (f"<h3>{title}</h3><div class=strip>{''.join(cells)}</div>"
+            f"<p>Error maps: per-pixel relative squared error, log scale {lo:g} (black) to {hi:g} (yellow).</p>"
+            f"<div class=strip>{''.join(maps)}</div>")
 
 
 def _stability_cell(r: StabilityRow) -> str:
-    if r.crashed:
-        return f"<td class=bad title='{_esc(r.error)}'>crashed: {_esc(r.error)}</td>"
-    text = f"{r.relmse:.3g} ({r.seconds_per_mpx:.3g} s/Mpx)"
-    if r.nonfinite:
-        return f"<td class=bad>{text}<br>{r.nonfinite} non-finite</td>"
-    return f"<td>{text}</td>"
+    value = "" if r.relmse is None else f"<br>relMSE {r.relmse:.3g}"
+    detail = f"<br><small>{_esc(r.detail)}</small>" if r.detail else ""
+    return (f"<td class=t style='background:{VERDICT_COLORS[r.verdict]}' title='{_esc(r.detail or r.verdict)}'>"
+            f"<b>{_esc(r.verdict)}</b>{value}{detail}</td>")
 
 
 def _stability(report: EvaluationReport) -> str:
@@ -132,59 +190,78 @@ def _stability(report: EvaluationReport) -> str:
     cases = list(dict.fromkeys(r.case for r in report.stability))
     methods = list(dict.fromkeys(r.method for r in report.stability))
     cell = {(r.method, r.case): r for r in report.stability}
-    head = "<tr><th class=t>method</th>" + "".join(f"<th>{_esc(c)}</th>" for c in cases) + "</tr>"
+    inputs = {r.case: r.input_relmse for r in report.stability}
+    head = ("<tr><th class=t>method</th>" + "".join(f"<th>{_esc(c)}<br><small>input relMSE {inputs[c]:.3g}</small>"
+                                                     "</th>" for c in cases) + "</tr>")
     body = "".join(
         f"<tr><td class=t>{_esc(m)}</td>"
         + "".join(_stability_cell(cell[(m, c)]) if (m, c) in cell else "<td>n/a</td>" for c in cases) + "</tr>"
         for m in methods)
+    counts = verdict_counts(report)
+    summary_head = "<tr><th class=t>method</th>" + "".join(f"<th>{v}</th>" for v in VERDICTS) + "</tr>"
+    summary = "".join(f"<tr><td class=t>{_esc(m)}</td>" + "".join(f"<td>{c[v]}</td>" for v in VERDICTS) + "</tr>"
+                      for m, c in counts.items())
     notes = "".join(f"<li><b>{_esc(c.name)}</b> ({c.spp} spp): {_esc(c.description)}</li>" for c in report.stress_cases)
-    return (f"<p>Cells: relMSE (linear, non-finite output counted then zeroed) and warm time; red: crashed or "
-            f"non-finite output.</p><table>{head}{body}</table><ul>{notes}</ul>")
+    legend = " ".join(f"<span style='background:{VERDICT_COLORS[v]};padding:0 .4em'>{v}</span>" for v in VERDICTS)
+    return (f"<p>{_esc(stability_line(report))}</p><p>Verdicts: {legend}. Degraded: relMSE above the noisy input's "
+            "on that case, or a black/constant output where the reference is not. The noisy row is the input "
+            f"itself.</p><table>{head}{body}</table><table>{summary_head}{summary}</table><ul>{notes}</ul>")
 
 
 def _selection(report: EvaluationReport) -> str:
     if not report.model_selection:
         return "<p>Not run (enable <code>evaluation.model_sweep</code>).</p>"
     head = ("<tr><th class=t>scene</th><th class=t>model</th><th>blocks</th><th>channels</th><th>kernel</th>"
-            "<th>params</th><th>GFLOP / Mpx</th><th>val relMSE</th><th class=t>chosen</th></tr>")
+            "<th>params</th><th>GFLOP / Mpx</th><th>validation relMSE</th><th>test relMSE</th>"
+            "<th class=t>chosen</th></tr>")
     body = "".join(
-        f"<tr><td class=t>{_esc(r.scene)}</td><td class=t>{_esc(r.model)}</td><td>{r.blocks}</td><td>{r.channels}</td>"
-        f"<td>{r.kernel_size}</td><td>{r.params}</td><td>{r.flops_per_mpx / 1e9:.3g}</td><td>{r.val_relmse:.4g}</td>"
+        f"<tr><td class=t>{_esc(_scene(r.scene, False))}</td><td class=t>{_esc(r.model)}</td><td>{r.blocks}</td>"
+        f"<td>{r.channels}</td><td>{r.kernel_size}</td><td>{r.params}</td><td>{r.flops_per_mpx / 1e9:.3g}</td>"
+        f"<td>{r.val_relmse:.4g}</td><td>{_num(r.test_relmse, '.4g')}</td>"
         f"<td class='t{' best' if r.chosen else ''}'>{'chosen' if r.chosen else ''}</td></tr>"
         for r in report.model_selection)
     tol = report.selection_tolerance
-    rule = f" (within {tol:.0%} of the best validation relMSE)" if tol is not None else ""
-    return f"<p>Per scene the smallest model by FLOPs{rule}.</p><table>{head}{body}</table>"
+    rule = f" within {tol:.0%} of the best validation relMSE" if tol is not None else ""
+    return (f"<p>Per scene the smallest model by FLOPs{rule}, chosen on validation items; the test relMSE is "
+            f"reported only.</p><table>{head}{body}</table>")
 
 
 def _methods(report: EvaluationReport) -> str:
-    head = ("<tr><th class=t>method</th><th class=t>family</th><th class=t>device</th><th>params</th>"
-            "<th>GFLOP / Mpx</th><th class=t>source</th></tr>")
+    head = ("<tr><th class=t>method</th><th class=t>identical modes</th><th class=t>family</th>"
+            "<th class=t>device</th><th>params</th><th>GFLOP / Mpx</th><th class=t>source</th></tr>")
     body = "".join(
-        f"<tr><td class=t>{_esc(m.name)}</td><td class=t>{_esc(m.family)}</td><td class=t>{_esc(m.device)}</td>"
-        f"<td>{_num(m.params, 'd')}</td><td>{_num(None if m.flops_per_mpx is None else m.flops_per_mpx / 1e9, '.3g')}"
-        f"</td><td class=t>{_esc(m.source or '')}</td></tr>" for m in report.methods)
-    return f"<table>{head}{body}</table>"
+        f"<tr><td class=t>{_esc(m.name)}</td><td class=t>{_esc(', '.join(m.same_as))}</td>"
+        f"<td class=t>{_esc(m.family)}</td><td class=t>{_esc(m.device)}</td><td>{_num(m.params, 'd')}</td>"
+        f"<td>{_num(None if m.flops_per_mpx is None else m.flops_per_mpx / 1e9, '.3g')}</td>"
+        f"<td class=t>{_esc(m.source or '')}</td></tr>" for m in report.methods)
+    return ("<p>Modes whose outputs were identical on every input (to float tolerance) are one method, reported "
+            f"under the first name.</p><table>{head}{body}</table>")
 
 
 def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = DEFAULT_CROP) -> str:
     """The report page as one self-contained HTML string."""
-    colors = method_colors(list(dict.fromkeys(r.method for r in report.results)))
-    spps = sorted({r.spp for r in report.results})
-    speed = "".join(f"<img class=chart src='{speed_accuracy_uri(report.results, s, colors)}' "
+    known = {m.name for m in report.methods}
+    styles = method_styles(report.methods + [MethodInfo(name=n, family="unknown", device="unknown")
+                                             for n in dict.fromkeys(r.method for r in report.results)
+                                             if n not in known])
+    spps = sorted({r.spp for r in summary_rows(report.results)})
+    speed = "".join(f"<img class=chart src='{figure_uri(speed_accuracy_figure(report.results, s, styles))}' "
                     f"alt='accuracy against speed at {s} spp'>" for s in spps)
-    plot = (f"<img class=chart src='{error_spp_uri(report.results, colors)}' alt='relMSE against spp'>"
+    plot = (f"<img class=chart src='{figure_uri(error_spp_figure(report.results, styles))}' alt='relMSE against spp'>"
             if report.results else "")
+    families = {m.name: m.family for m in report.methods}
     return (
         "<!DOCTYPE html><html><head><meta charset='utf-8'>"
         f"<title>Evaluation: {_esc(report.variant)}</title>"
         f"<style>{_CSS}</style></head><body>"
         f"<h1>Evaluation report</h1>{_meta(report)}"
         "<p>relMSE, MSE and MAPE on linear HDR values; SSIM and PSNR on clip(x, 0, 1)^(1/2.2); FLIP in HDR mode. "
-        "Bold: lowest relMSE per scene and spp. Images: exposure 1, clamped, sRGB; magenta = non-finite.</p>"
+        "Images: exposure 1, clamped, sRGB; magenta = non-finite.</p>"
+        f"<h2>Items</h2>{_items(report)}"
         f"<h2>Headline</h2>{_headline(report)}"
         f"<h2>Accuracy against speed</h2>{speed}<h2>relMSE against spp</h2>{plot}"
-        f"<h2>Results</h2>{_results(report.results)}"
+        f"<h2>Results</h2>{_results(report.results, families)}"
+        f"<h2>Per item</h2>{_per_item(report)}"
         f"<h2>Crops</h2>{''.join(_crops(s, crop_size) for s in strips)}"
         f"<h2>Stability</h2>{_stability(report)}"
         f"<h2>Model size</h2>{_selection(report)}"
@@ -195,7 +272,7 @@ def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = 
 def write_report(report: EvaluationReport, strips: list[Strip], out_dir: str,
                  crop_size: int = DEFAULT_CROP) -> tuple[str, str]:
     """Write ``report.html`` and ``report.json`` (``EvaluationReport`` JSON) into ``out_dir``
-    (created if needed). Returns (html_path, json_path)."""
+    (created if needed), each atomically. Returns (html_path, json_path)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     html_path, json_path = out / HTML_NAME, out / JSON_NAME

@@ -114,7 +114,9 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
                                                                    for it in held]
     rows = aggregate(per_item, {(i.held_out, i.index): i.noise_floor for i in infos}, seconds)
     validation = _items(store, "validation") if sweep else []
-    selection = select_smallest(score_sweep(sweep, validation, test, cfg.trim), cfg.model_sweep.tolerance) if sweep else []
+    selection = []
+    if sweep:
+        selection = select_smallest(score_sweep(sweep, validation, test, cfg.trim), cfg.model_sweep.tolerance)
     progress.emit("evaluate", 4, len(PHASES))
     if cfg.strip_spp is not None:
         strips = [s for s in strips if s.spp == cfg.strip_spp] or strips

@@ -43,6 +43,12 @@ class StressCase:
     def inputs(self, method: Method) -> Buffers:
         return method_inputs(method, self.item, self.spp) if self.item is not None else dict(self.buffers)
 
+    def unsupported(self, method: Method) -> str | None:
+        """Why ``method`` cannot take this case's input (one line), or None when it can."""
+        if method.halves and self.item is None:
+            return "needs the two half buffers (A and B); this input is a single half"
+        return None
+
 
 def _pixels(rng: np.random.Generator, shape: tuple[int, int], fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Distinct random pixel coordinates, at least one."""

@@ -1,7 +1,8 @@
-"""The model-size sweep: one model per grid point, trained on the same patches, scored per scene."""
+"""The model-size sweep: one model per grid point, trained on the same patches (by the caller:
+``pipeline.train.train`` per ``sweep_configs`` entry), scored per scene on validation items (what
+the selection rule sees) and on test items (reported only)."""
 from __future__ import annotations
 
-import os
 from collections import defaultdict
 
 import numpy as np
@@ -11,8 +12,7 @@ from pipeline.evaluate.run import scene_of
 from pipeline.store.item import Item
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
-from pipeline.train.loop import train
-from schemas.report import ModelSelectionRow
+from schemas.report import ALL_SCENES, ModelSelectionRow
 from schemas.run import ModelSweepConfig, TrainingConfig
 
 
@@ -29,26 +29,33 @@ def sweep_configs(base: TrainingConfig, grid: ModelSweepConfig) -> dict[str, Tra
     return out
 
 
-def validation_relmse(path: str, items: list[Item], trim: float) -> dict[str, float]:
-    """Scene -> mean relMSE of the checkpoint at ``path`` over the scene's items and total spps."""
-    denoiser = load_denoiser(path)
+def scene_relmse(denoise, items: list[Item], trim: float) -> dict[str, float]:
+    """Scene -> mean relMSE of ``denoise`` over the scene's items and total spps, plus
+    ``ALL_SCENES`` over every item when there are two or more scenes."""
     errors: dict[str, list[float]] = defaultdict(list)
     for item in items:
         for spp in item.total_spps:
-            errors[scene_of(item)].append(relmse(denoiser.denoise(item.buffers(spp)), item.reference, trim))
+            errors[scene_of(item)].append(relmse(denoise(item.buffers(spp)), item.reference, trim))
+    if len(errors) > 1:
+        errors[ALL_SCENES] = [e for v in list(errors.values()) for e in v]
     return {scene: float(np.mean(v)) for scene, v in errors.items()}
 
 
-def sweep_models(patch_store: str, base: TrainingConfig, grid: ModelSweepConfig, items: list[Item],
-                 out_dir: str, trim: float = 0.0) -> list[ModelSelectionRow]:
-    """Train every grid point on ``patch_store`` into ``out_dir/NAME/`` and score it on the
-    validation ``items``: one unselected row per (scene, model)."""
+def score_sweep(checkpoints: dict[str, str], validation: list[Item], test: list[Item], trim: float = 0.0
+                ) -> list[ModelSelectionRow]:
+    """One unselected row per (scene, model) of the trained ``checkpoints`` (name -> path): its
+    validation relMSE and, where the scene has test items, its test relMSE."""
+    if not validation:
+        raise ValueError("the model-size sweep selects on validation items and the store has none; set the "
+                         "dataset's validation_count >= 1 or disable evaluation.model_sweep")
     rows = []
-    for name, cfg in sweep_configs(base, grid).items():
-        path = train(patch_store, cfg, os.path.join(out_dir, name))
-        cost = model_cost(cfg)
-        for scene, err in validation_relmse(path, items, trim).items():
-            rows.append(ModelSelectionRow(scene=scene, model=name, blocks=cfg.blocks, channels=cfg.channels,
-                                          kernel_size=cfg.kernel_size, params=cost.params,
-                                          flops_per_mpx=cost.flops_per_mpx, val_relmse=err))
+    for name, path in checkpoints.items():
+        denoiser = load_denoiser(path)
+        cost = model_cost(denoiser.cfg)
+        tested = scene_relmse(denoiser.denoise, test, trim)
+        for scene, err in scene_relmse(denoiser.denoise, validation, trim).items():
+            rows.append(ModelSelectionRow(scene=scene, model=name, blocks=denoiser.cfg.blocks,
+                                          channels=denoiser.cfg.channels, kernel_size=denoiser.cfg.kernel_size,
+                                          params=cost.params, flops_per_mpx=cost.flops_per_mpx, val_relmse=err,
+                                          test_relmse=tested.get(scene)))
     return rows

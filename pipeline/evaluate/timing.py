@@ -1,39 +1,49 @@
-"""Warm timing of methods across many inputs, bounded in cost.
+"""Timing of methods at a stated image size.
 
-``methods.time_method`` warms a method up before every measurement; over dozens of (item, spp)
-inputs that doubles the cost of slow methods (NL-means, NFOR). ``Timer`` warms each method once
-per input shape, then times up to ``repeats`` runs per input, stopping early once ``budget_s``
-has been spent on that input (always at least one timed run), and reports the median.
+On evaluation-sized images (64 x 64) a method's time is mostly fixed overhead, so every method is
+timed once more on one larger input: an item tiled to ``size`` x ``size`` pixels (its buffers and
+half buffers repeated, then cropped). By then every method has run on every evaluation input in
+this process, so first-call costs (imports, thread pools, kernels) are paid; the figure is the
+median of up to ``repeats`` runs, stopping once ``budget_s`` is spent (always one run).
 """
 from __future__ import annotations
 
+import math
 import statistics
 import time
 
 import numpy as np
 
 from pipeline.evaluate.methods import Buffers, Method
+from pipeline.store.item import Item
 
 
-class Timer:
-    def __init__(self, repeats: int = 3, budget_s: float = 1.0):
-        if repeats < 1 or budget_s < 0:
-            raise ValueError(f"need repeats >= 1 and budget_s >= 0, got {repeats}, {budget_s}")
-        self.repeats, self.budget_s = repeats, budget_s
-        self._warm: set[tuple[str, tuple[int, ...]]] = set()
+def tiled_item(item: Item, size: int) -> Item:
+    """``item`` with every half buffer (L, H, W, C) and the reference repeated over the image
+    plane and cropped to ``size`` x ``size``."""
+    h, w = item.reference.shape[:2]
+    reps = (math.ceil(size / h), math.ceil(size / w))
 
-    def run(self, method: Method, buffers: Buffers) -> tuple[np.ndarray, float]:
-        """The output of ``method`` on ``buffers`` and its median warm wall time in seconds per
-        megapixel (0.0 for an untimed method, which runs once)."""
-        if not method.timed:
-            return method.fn(buffers), 0.0
-        shape = tuple(np.shape(buffers["color"]))
-        if (method.name, shape) not in self._warm:
-            method.fn(buffers)
-            self._warm.add((method.name, shape))
-        seconds: list[float] = []
-        while len(seconds) < self.repeats and (not seconds or sum(seconds) < self.budget_s):
-            t0 = time.perf_counter()
-            out = method.fn(buffers)
-            seconds.append(time.perf_counter() - t0)
-        return out, statistics.median(seconds) / (shape[0] * shape[1] / 1e6)
+    def tile(a: np.ndarray) -> np.ndarray:
+        out = np.tile(a, (1, *reps, 1)) if a.ndim == 4 else np.tile(a, (*reps, 1))
+        return np.ascontiguousarray(out[..., :size, :size, :])
+
+    halves = {name: {k: tile(v) for k, v in bufs.items()} for name, bufs in item.halves.items()}
+    return Item(item.index, list(item.ladder), halves, tile(item.reference), dict(item.attrs))
+
+
+def time_method(method: Method, buffers: Buffers, repeats: int, budget_s: float) -> float:
+    """Median wall time of ``method`` on ``buffers`` in seconds per megapixel, over up to
+    ``repeats`` runs (stopping once ``budget_s`` seconds are spent; at least one); 0.0 for an
+    untimed method (the noisy input), which is not run."""
+    if repeats < 1 or budget_s < 0:
+        raise ValueError(f"need repeats >= 1 and budget_s >= 0, got {repeats}, {budget_s}")
+    if not method.timed:
+        return 0.0
+    h, w = np.shape(buffers["color"])[:2]
+    seconds: list[float] = []
+    while len(seconds) < repeats and (not seconds or sum(seconds) < budget_s):
+        t0 = time.perf_counter()
+        method.fn(buffers)
+        seconds.append(time.perf_counter() - t0)
+    return statistics.median(seconds) / (h * w / 1e6)

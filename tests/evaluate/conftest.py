@@ -1,4 +1,4 @@
-"""Evaluation test data: synthetic held-out items, tiny trained checkpoints, and one report of the
+"""Evaluation test data: synthetic test items, tiny trained checkpoints, and one report of the
 whole stage on the real rendered ``tiny_store``."""
 from __future__ import annotations
 
@@ -13,8 +13,14 @@ from schemas.run import PatchConfig, TrainingConfig
 TINY_TRAINING = TrainingConfig(kernel_size=3, blocks=1, channels=8, steps=20, batch_size=4, device="cpu", seed=0)
 
 
-def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, seed: int = 0) -> Item:
-    """A validation item whose colour halves are the reference plus noise of std 1/sqrt(spp)."""
+#: Total spp the synthetic items' references claim (their noise floor scales with it).
+REFERENCE_SPP = 1024
+
+
+def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, seed: int = 0,
+                   split: str = "test") -> Item:
+    """A ``split`` item of ``scene`` whose colour halves are the reference plus noise of std
+    1/sqrt(spp), recording a ``REFERENCE_SPP`` path-traced reference."""
     rng = np.random.default_rng(seed + index)
     yy, xx = np.mgrid[0:size, 0:size] / size
     reference = np.stack([xx, yy, 0.5 * (xx + yy)], axis=-1).astype(np.float32) * 1.5
@@ -27,7 +33,8 @@ def synthetic_item(index: int, scene: str, ladder: list[int], size: int = 24, se
             bufs[feature] = (base + noise).astype(np.float32)
             bufs[feature + "_var"] = np.stack([np.full((size, size, c), 1 / s) for s in ladder]).astype(np.float32)
         halves[half] = bufs
-    return Item(index, ladder, halves, reference, {"split": "validation", "scene": scene})
+    return Item(index, ladder, halves, reference, {"split": split, "scene": scene,
+                                                   "reference": {"kind": "path_traced", "spp": REFERENCE_SPP}})
 
 
 @pytest.fixture
@@ -71,15 +78,16 @@ def tiny_store_patches(tiny_store, tmp_path_factory) -> str:
 
 @pytest.fixture(scope="package")
 def store_report(tiny_store, tiny_store_patches, tmp_path_factory) -> tuple[str, str]:
-    """(html, json) of ``evaluate_store`` on the tiny store: the run's model, every method, the
-    stability suite and a two-model size sweep."""
-    from pipeline.evaluate.stage import evaluate_store
+    """(html, json) of ``prepare_and_evaluate`` on the tiny store: the run's model, every method
+    (NFOR included), the held-out scene, the stability suite and a two-model size sweep; timed
+    at 64 x 64."""
+    from pipeline.evaluate.stage import prepare_and_evaluate
     from pipeline.train.loop import train
     from schemas.run import EvaluationConfig, ModelSweepConfig
 
     out = tmp_path_factory.mktemp("store-report")
     model = train(tiny_store_patches, TINY_TRAINING, str(out / "model"))
-    cfg = EvaluationConfig(timing_repeats=1, model_sweep=ModelSweepConfig(
+    cfg = EvaluationConfig(methods=["*"], timing_repeats=1, timing_size=64, model_sweep=ModelSweepConfig(
         enabled=True, blocks=[1], channels=[4, 8], kernel_sizes=[3], steps=10))
-    return evaluate_store(tiny_store, model, cfg, str(out / "report"), patch_store=tiny_store_patches,
-                          training=TINY_TRAINING)
+    return prepare_and_evaluate(tiny_store, model, cfg, str(out / "report"), patch_store=tiny_store_patches,
+                                training=TINY_TRAINING)

@@ -1,7 +1,19 @@
 import numpy as np
+import pytest
+from matplotlib.text import Text
 
-from pipeline.evaluate.charts import pareto_front
-from pipeline.evaluate.crops import worst_window
+from pipeline.evaluate.charts import (
+    error_spp_figure,
+    method_styles,
+    pareto_front,
+    speed_accuracy_figure,
+    trend_figure,
+)
+from pipeline.evaluate.crops import error_map, worst_window
+from pipeline.evaluate.floor import noise_floor
+from pipeline.evaluate.methods import NOISY, Method
+from pipeline.evaluate.run import aggregate, evaluate
+from schemas.report import MethodInfo, Night, NightSummary
 
 
 def test_pareto_front_lower_and_higher_is_better():
@@ -20,3 +32,62 @@ def test_worst_window_finds_the_noisiest_region():
     y0, y1, x0, x1 = worst_window(noisy, ref, 8)
     assert y1 - y0 == 8 and x1 - x0 == 8 and y0 <= 12 and y1 >= 16 and x0 <= 20 and x1 >= 24
     assert worst_window(noisy, ref, 64) == (0, 20, 0, 30)
+
+
+def test_error_map_is_dark_where_right_and_bright_where_wrong():
+    ref = np.ones((4, 4, 3), np.float32)
+    out = ref.copy()
+    out[0, 0] = 3.0
+    out[1, 1] = np.nan
+    heat = error_map(out, ref)
+    assert heat.shape == (4, 4, 3) and heat.dtype == np.uint8
+    assert heat[2, 2].sum() < 20 and heat[0, 0].sum() > 400 and (heat[1, 1] == heat[0, 0]).all()
+
+
+@pytest.fixture
+def rows_and_styles(items):
+    methods = [NOISY, Method("blur", lambda b: 0.5 * (b["color"] + b["color"][::-1])),
+               Method("kpcn", lambda b: b["color"] * 0.9)]
+    per_item, _ = evaluate(items, methods)
+    floors = {(False, it.index): noise_floor(it).value for it in items}
+    rows = aggregate(per_item, floors, {"blur": 0.2, "kpcn": 3.0})
+    infos = [MethodInfo(name="noisy", family="input", device="cpu"),
+             MethodInfo(name="blur", family="baseline", device="cpu"),
+             MethodInfo(name="kpcn", family="model", device="cpu")]
+    return rows, method_styles(infos)
+
+
+def _texts_inside(fig) -> list[str]:
+    """Every visible, non-empty text of ``fig`` after drawing; fails unless the figure's tight
+    bounding box (every artist drawn: tick labels, axis labels, titles, legend) lies inside the
+    image."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    tight = fig.get_tightbbox(renderer)  # inches
+    width, height = fig.get_size_inches()
+    eps = 1.0 / fig.dpi
+    assert tight.x0 >= -eps and tight.y0 >= -eps and tight.x1 <= width + eps and tight.y1 <= height + eps, (
+        f"drawn content {tight} leaves the {width} x {height} in figure")
+    return [t.get_text() for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+
+
+def test_charts_keep_every_label_inside_the_image(rows_and_styles):
+    rows, styles = rows_and_styles
+    texts = _texts_inside(speed_accuracy_figure(rows, 4, styles))
+    for label in ("relMSE", "SSIM", "FLIP (HDR)", "seconds per megapixel", "relMSE at 4 spp", "kpcn",
+                  "noisy (untimed)", "reference noise floor"):
+        assert label in texts, label
+    texts = _texts_inside(error_spp_figure(rows, styles))
+    assert {"spp", "relMSE", "box", "spheres", "all test scenes", "reference noise floor"} <= set(texts)
+    assert any(t.startswith("$\\mathdefault{10^") for t in texts)  # log tick labels drawn whole
+    nights = [Night(date=f"2026-01-0{d}", report_json="r.json", summary=[
+        NightSummary(method="noisy", spp=4, relmse=0.1 * d, ssim=0.5, flip=0.2, seconds_per_mpx=0.0)])
+        for d in (1, 2)]
+    assert "2026-01-02" in _texts_inside(trend_figure(nights))
+
+
+def test_families_have_their_own_markers_and_models_stand_out(rows_and_styles):
+    _, styles = rows_and_styles
+    assert len({styles[m].marker for m in ("noisy", "blur", "kpcn")}) == 3
+    assert styles["kpcn"].size > styles["blur"].size and styles["kpcn"].zorder > styles["blur"].zorder
+    assert styles["kpcn"].linewidth > styles["noisy"].linewidth

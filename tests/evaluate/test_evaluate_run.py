@@ -3,12 +3,15 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.evaluate.catalog import Entry, select
-from pipeline.evaluate.methods import NOISY, Method, time_method
+from pipeline.evaluate.catalog import Entry, registered_names, select, select_names
+from pipeline.evaluate.floor import noise_floor
+from pipeline.evaluate.identical import IdenticalOutputs
+from pipeline.evaluate.methods import NOISY, Method
 from pipeline.evaluate.metrics import relative_squared_error, relmse
-from pipeline.evaluate.run import KernelSplit, evaluate
-from pipeline.evaluate.timing import Timer
-from schemas.report import MethodInfo
+from pipeline.evaluate.run import KernelSplit, aggregate, evaluate, interval
+from pipeline.evaluate.timing import tiled_item, time_method
+from schemas.report import ALL_SCENES, MethodInfo
+from tests.evaluate.conftest import synthetic_item
 
 
 def _box_blur(buffers):
@@ -20,31 +23,53 @@ def _box_blur(buffers):
 BLUR = Method("blur", _box_blur)
 
 
-def test_time_method(items):
-    buffers = items[0].buffers(8)
-    calls = []
-    counting = Method("count", lambda b: calls.append(1) or b["color"] * 2)
-    out, spmpx = time_method(counting, buffers, repeats=3)
-    assert len(calls) == 4 and spmpx > 0  # one warm-up, three timed
-    np.testing.assert_array_equal(out, buffers["color"] * 2)
-    out, spmpx = time_method(NOISY, buffers, repeats=3)
-    assert out is buffers["color"] and spmpx == 0.0
-    with pytest.raises(ValueError):
-        time_method(BLUR, buffers, repeats=0)
+def _floors(items, held_out=()):
+    return {**{(False, it.index): noise_floor(it).value for it in items},
+            **{(True, it.index): noise_floor(it).value for it in held_out}}
 
 
-def test_evaluate_rows_are_item_means(items):
-    rows, strips = evaluate(items, [NOISY, BLUR], repeats=1)
+def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):
+    per_item, strips = evaluate(items, [NOISY, BLUR])
+    assert len(per_item) == 3 * 3 * 2 and {r.item for r in per_item} == {0, 1, 2}
+    rows = aggregate(per_item, _floors(items), {"blur": 0.5})
     keys = [(r.scene, r.spp, r.method) for r in rows]
-    assert keys == [(s, spp, m) for s in ("box", "spheres") for spp in (2, 4, 8) for m in ("noisy", "blur")]
+    assert keys == [(s, spp, m) for s in ("box", "spheres", ALL_SCENES) for spp in (2, 4, 8) for m in ("noisy", "blur")]
     row = rows[keys.index(("box", 4, "noisy"))]
-    expected = np.mean([relmse(it.buffers(4)["color"], it.reference) for it in items[:2]])
-    assert row.relmse == pytest.approx(expected) and row.n_items == 2 and row.seconds_per_mpx == 0.0
+    per = [relmse(it.buffers(4)["color"], it.reference) for it in items[:2]]
+    assert row.relmse == pytest.approx(np.mean(per)) and row.n_items == 2 and row.seconds_per_mpx == 0.0
+    assert (row.relmse_min, row.relmse_max) == pytest.approx((min(per), max(per)))
+    low, high = row.relmse_ci90
+    assert min(per) <= low <= row.relmse <= high <= max(per)
+    pooled = rows[keys.index((ALL_SCENES, 4, "noisy"))]
+    every = [relmse(it.buffers(4)["color"], it.reference) for it in items]
+    assert pooled.n_items == 3 and pooled.relmse == pytest.approx(np.mean(every))
+    assert rows[keys.index(("spheres", 4, "noisy"))].relmse_ci90 is None  # one item: no interval
+    assert rows[keys.index(("box", 4, "blur"))].seconds_per_mpx == 0.5
     noisy = {r.spp: r.relmse for r in rows if r.method == "noisy" and r.scene == "box"}
     assert noisy[2] > noisy[4] > noisy[8]
     assert all(r.nonfinite_items == 0 for r in rows)
     assert [(s.item, s.spp) for s in strips] == [(0, 2), (0, 4), (0, 8)]
     assert list(strips[0].outputs) == ["noisy", "blur"] and strips[0].relmse["blur"] < strips[0].relmse["noisy"]
+
+
+def test_differences_below_the_noise_floor_are_not_significant(items):
+    per_item, _ = evaluate(items[:2], [NOISY, BLUR], spps=[8])
+    noisy, blur = aggregate(per_item, _floors(items[:2]), {})
+    assert blur.relmse < noisy.relmse and blur.within_noise
+    assert not noisy.within_noise  # a clear gap: far more than the 1024-spp reference's noise
+    floor = noise_floor(items[0]).value
+    assert blur.noise_floor == pytest.approx(np.mean([noise_floor(it).value for it in items[:2]]))
+    wide = {k: noisy.relmse for k in _floors(items[:2])}  # a reference as noisy as the input itself
+    noisy, blur = aggregate(per_item, wide, {})
+    assert noisy.within_noise and blur.within_noise and floor < noisy.noise_floor
+
+
+def test_held_out_rows_come_after_the_test_rows_and_stay_out_of_all(items):
+    held = [synthetic_item(7, "attic", [1, 2, 4], seed=3)]
+    per_item, strips = evaluate(items[:1], [NOISY], spps=[4], held_out=held)
+    rows = aggregate(per_item, _floors(items[:1], held), {})
+    assert [(r.scene, r.held_out) for r in rows] == [("box", False), ("attic", True)]
+    assert [(s.item, s.held_out) for s in strips] == [(0, False), (7, True)]
 
 
 def test_evaluate_counts_nonfinite_outputs(items):
@@ -53,8 +78,8 @@ def test_evaluate_counts_nonfinite_outputs(items):
         out[0, 0] = [np.nan, np.inf, 0.0]
         return out
 
-    rows, strips = evaluate(items[:1], [Method("broken", broken)], spps=[4], repeats=1)
-    (row,) = rows
+    per_item, strips = evaluate(items[:1], [Method("broken", broken)], spps=[4])
+    (row,) = aggregate(per_item, _floors(items[:1]), {})
     assert row.nonfinite_values == 2 and row.nonfinite_items == 1 and np.isfinite(row.relmse)
     assert np.isnan(strips[0].outputs["broken"][0, 0, 0])  # strips keep the raw output
 
@@ -62,17 +87,17 @@ def test_evaluate_counts_nonfinite_outputs(items):
 def test_evaluate_rejects_training_items_and_bad_outputs(items):
     items[0].attrs["split"] = "train"
     with pytest.raises(ValueError, match="training"):
-        evaluate(items, [NOISY], repeats=1)
+        evaluate(items, [NOISY])
     with pytest.raises(ValueError, match="shape"):
-        evaluate(items[1:], [Method("gray", lambda b: b["depth"])], repeats=1)
+        evaluate(items[1:], [Method("gray", lambda b: b["depth"])])
 
 
 def test_evaluate_reports_every_metric_trimmed_and_the_kernel_split(items):
     def split(buffers, reference):  # a "kernel predictor" whose kernels are the 3x3 box
         return KernelSplit(output=_box_blur(buffers), filtered_reference=_box_blur({"color": reference}))
 
-    rows, _ = evaluate(items[:1], [NOISY, BLUR], spps=[4], repeats=1, trim=0.01, splits={"blur": split})
-    noisy, blur = rows
+    per_item, _ = evaluate(items[:1], [NOISY, BLUR], spps=[4], trim=0.01, splits={"blur": split})
+    noisy, blur = aggregate(per_item, _floors(items[:1]), {})
     item = items[0]
     x, y = item.buffers(4)["color"], item.reference
     assert noisy.relmse == pytest.approx(relmse(x, y, trim=0.01)) and noisy.relmse != pytest.approx(relmse(x, y))
@@ -84,26 +109,55 @@ def test_evaluate_reports_every_metric_trimmed_and_the_kernel_split(items):
     assert 0 < blur.bias_relmse < blur.relmse and 0 < blur.variance_relmse < noisy.relmse
 
 
-def test_timer_warms_once_per_shape_and_stops_at_its_budget(items):
+def test_identical_modes_are_found_across_every_input(items):
+    twin = Method("blur-twin", lambda b: _box_blur(b).copy())
+    close = Method("blur-close", lambda b: _box_blur(b) + 1e-3 * (b["color"] > 1.0))
+    identical = IdenticalOutputs(["noisy", "blur", "blur-twin", "blur-close"])
+    evaluate(items, [NOISY, BLUR, twin, close], identical=identical)
+    assert identical.groups() == {"noisy": [], "blur": ["blur-twin"], "blur-close": []}
+    identical.observe({"blur": np.zeros((2, 2, 3)), "blur-close": np.zeros((2, 2, 3))})  # twin did not run
+    assert identical.groups() == {"noisy": [], "blur": [], "blur-twin": [], "blur-close": []}
+
+
+def test_noise_floor_estimates_the_references_error(items):
+    item = synthetic_item(5, "box", [1, 4, 16, 64], size=32)
+    top = 2 * item.ladder[-1]
+    item.attrs["reference"] = {"kind": "path_traced", "spp": top}  # a reference as noisy as the top rung
+    true = relmse(item.buffers(top)["color"], item.reference)
+    floor = noise_floor(item)
+    assert floor.value == pytest.approx(true, rel=0.3) and floor.reference_spp == top and "halves" in floor.source
+    item.attrs["reference"] = {"kind": "path_traced", "spp": 8 * top}
+    assert noise_floor(item).value == pytest.approx(floor.value / 8)
+    item.attrs["reference"] = {"kind": "path_traced", "spp": 4096, "rel_mse_estimate": 2e-4}
+    assert noise_floor(item).value == 2e-4 and "adaptive" in noise_floor(item).source
+    item.attrs["reference"] = {"kind": "nfor", "spp": 64}
+    with pytest.raises(ValueError, match="path-traced"):
+        noise_floor(item)
+
+
+def test_interval_is_seeded_and_degenerate_cases_are_plain():
+    values = [0.1, 0.2, 0.4, 0.3]
+    assert interval(values) == interval(values) and interval([0.5]) is None and interval([0.2, 0.2]) == (0.2, 0.2)
+    low, high = interval(values)
+    assert 0.1 <= low < np.mean(values) < high <= 0.4
+
+
+def test_time_method_and_the_tiled_input(items):
+    big = tiled_item(items[0], 50)
+    assert big.reference.shape == (50, 50, 3) and big.halves["A"]["color"].shape == (3, 50, 50, 3)
+    np.testing.assert_array_equal(big.reference[24:48, 24:48], items[0].reference)
+    buffers = big.buffers(4)
     calls = []
     counting = Method("count", lambda b: calls.append(1) or b["color"] * 2)
-    timer = Timer(repeats=3, budget_s=10.0)
-    buffers = items[0].buffers(4)
-    out, spmpx = timer.run(counting, buffers)
-    assert len(calls) == 4 and spmpx > 0  # one warm-up, three timed
-    np.testing.assert_array_equal(out, buffers["color"] * 2)
-    timer.run(counting, items[1].buffers(2))
-    assert len(calls) == 7  # same shape: no second warm-up
-    timer.run(counting, {"color": np.zeros((5, 5, 3), np.float32)})
-    assert len(calls) == 11
+    assert time_method(counting, buffers, repeats=3, budget_s=10.0) > 0 and len(calls) == 3
     slow = Method("slow", lambda b: time.sleep(0.02) or b["color"])
-    _, spmpx = Timer(repeats=3, budget_s=0.01).run(slow, buffers)
-    assert spmpx == pytest.approx(0.02 / (24 * 24 / 1e6), rel=0.5)  # one timed run, then over budget
-    out, spmpx = Timer().run(NOISY, buffers)
-    assert out is buffers["color"] and spmpx == 0.0
+    assert time_method(slow, buffers, 3, budget_s=0.01) == pytest.approx(0.02 / (50 * 50 / 1e6), rel=0.5)
+    assert time_method(NOISY, buffers, 3, 1.0) == 0.0
+    with pytest.raises(ValueError):
+        time_method(BLUR, buffers, repeats=0, budget_s=1.0)
 
 
-def test_select_applies_patterns_in_order():
+def test_select_applies_patterns_in_order_and_names_the_known_methods():
     entries = [Entry(Method(n, lambda b: b["color"]), MethodInfo(name=n, family="baseline", device="cpu"))
                for n in ("noisy", "nfor", "oidn-high-aux", "oidn-fast-aux", "kpcn")]
     names = lambda patterns: [e.method.name for e in select(entries, patterns)]  # noqa: E731
@@ -111,5 +165,9 @@ def test_select_applies_patterns_in_order():
     assert names(["oidn-*", "!*fast*", "noisy"]) == ["noisy", "oidn-high-aux"]
     assert names(["*", "!nfor", "nfor"]) == [e.method.name for e in entries]
     assert names(["kpcn", "!gaussian"]) == ["kpcn"]  # excluding an absent method is fine
-    with pytest.raises(ValueError, match="matches nothing"):
+    with pytest.raises(ValueError, match=r"'bm3d' matches no method; known methods: noisy, nfor, oidn-high-aux"):
         select(entries, ["bm3d"])
+    known = registered_names(["kpcn"])
+    assert known[0] == "noisy" and {"gaussian", "nlmeans", "nfor", "oidn-high-clean"} <= set(known)
+    assert known[-1] == "kpcn" and select_names(known, ["oidn-high-*"]) == [f"oidn-high-{a}" for a in
+                                                                          ("color", "aux", "clean")]

@@ -68,23 +68,38 @@ def test_each_corruption_does_what_it_says(item, cases):
     np.testing.assert_allclose(tex.inputs(NOISY)["albedo"], clean["albedo"] * ratio, rtol=1e-5, atol=1e-6)
 
 
-def test_failing_methods_are_recorded_never_dropped(cases):
+def test_every_verdict_from_real_inputs(cases):
     def explode(buffers):
         raise RuntimeError("boom")
 
+    def worse(buffers):  # adds noise: never better than its input
+        return buffers["color"] + 0.5 * np.abs(buffers["color"]).mean() + 0.05
+
     methods = [NOISY, Method("explode", explode), Method("flat", lambda b: b["color"][..., 0]),
-               Method("clamp", lambda b: np.clip(b["color"], 0, 1)), HALVES_METHOD]
-    rows = stability_matrix(methods, list(cases.values()), repeats=1, trim=0.0)
+               Method("clamp", lambda b: np.clip(b["color"], 0, 1)), Method("worse", worse),
+               Method("black", lambda b: np.zeros_like(b["color"])), HALVES_METHOD]
+    rows = stability_matrix(methods, list(cases.values()), trim=0.0)
     assert len(rows) == len(methods) * len(cases)
     cell = {(r.method, r.case): r for r in rows}
-    assert all(cell[("explode", c)].crashed and "boom" in cell[("explode", c)].error for c in cases)
+    assert all(cell[("explode", c)].verdict == "crashed" and "boom" in cell[("explode", c)].detail for c in cases)
     assert all(cell[("explode", c)].relmse is None and cell[("explode", c)].failed for c in cases)
-    assert cell[("flat", "black")].crashed and "shape" in cell[("flat", "black")].error
+    assert cell[("flat", "black")].verdict == "crashed" and "shape" in cell[("flat", "black")].detail
     nan_in = cell[("noisy", "nonfinite")]
-    assert not nan_in.crashed and nan_in.nonfinite > 0 and nan_in.failed and np.isfinite(nan_in.relmse)
-    assert cell[("clamp", "nonfinite")].nonfinite > 0  # NaN survives a clip
+    assert nan_in.verdict == "non-finite" and nan_in.nonfinite > 0 and np.isfinite(nan_in.relmse)
+    assert cell[("clamp", "nonfinite")].verdict == "non-finite"  # NaN survives a clip
     ok = cell[("clamp", "black")]
-    assert not ok.failed and ok.relmse == 0.0 and ok.seconds_per_mpx > 0
-    assert cell[("noisy", "extreme_hdr")].relmse > 0
-    assert cell[("halves-mean", "1spp")].crashed and "half buffers" in cell[("halves-mean", "1spp")].error
+    assert ok.verdict == "ok" and not ok.failed and ok.relmse == 0.0 and ok.detail is None
+    for c in cases:
+        if c != "nonfinite":
+            assert cell[("worse", c)].verdict == "degraded" and "above the noisy input" in cell[("worse", c)].detail
+        if c != "black":
+            assert cell[("black", c)].verdict == "degraded" and "black output" in cell[("black", c)].detail
+        assert cell[("noisy", c)].verdict in ("ok", "non-finite")  # the input is never worse than itself
+    assert cell[("black", "black")].verdict == "ok"  # a black reference: black is right
+    na = cell[("halves-mean", "1spp")]
+    assert na.verdict == "not applicable" and not na.failed and "half buffers" in na.detail and na.relmse is None
     assert cell[("halves-mean", "fireflies")].relmse == pytest.approx(cell[("noisy", "fireflies")].relmse, rel=1e-5)
+    for r in rows:  # no method that makes its input worse is ok
+        assert r.input_relmse == cell[("noisy", r.case)].relmse
+        if r.relmse is not None and r.relmse > r.input_relmse * 1.0001:
+            assert r.verdict != "ok", r
