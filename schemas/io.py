@@ -1,7 +1,12 @@
-"""Load specs and run configs from YAML or JSON, with errors that name the field and the fix."""
+"""Load specs and run configs from YAML or JSON, with errors that name the field and the fix.
+
+Input is bounded before it is trusted: at most ``MAX_SPEC_BYTES``, UTF-8 text, YAML without
+aliases (no expansion bombs) and no duplicate keys in YAML or JSON.
+"""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -14,20 +19,73 @@ from schemas.spec import PerturbationSpace
 KINDS: dict[str, type[BaseModel]] = {"perturbation_space": PerturbationSpace, "run_config": RunConfig}
 
 
+#: Largest spec or config file read (bytes): specs name scenes by path rather than inlining data,
+#: and parsing this much YAML takes about 1.5 s.
+MAX_SPEC_BYTES = 256 * 1024
+
+
 class SpecError(ValueError):
     """A spec or config that cannot be used; the message names the field and what is allowed."""
+
+
+class _SpecLoader(yaml.SafeLoader):
+    """PyYAML's safe loader refusing aliases (``*name``, so no exponential expansion) and
+    duplicate keys (which would otherwise be silently last-wins)."""
+
+    def compose_node(self, parent: yaml.Node | None, index: object) -> yaml.Node | None:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(None, None, f"alias *{event.anchor} is not allowed in a spec; write the "
+                                              "value out (anchors and aliases are refused)", event.start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: set = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+                seen.add(key)
+            except TypeError:  # unhashable key: the base class reports it
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}; keep one",
+                                                        key_node.start_mark)
+        return super().construct_mapping(node, deep)
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {key!r}; keep one")
+        out[key] = value
+    return out
 
 
 def load_document(path: str | Path) -> dict[str, Any]:
     """Parse a .yaml/.yml/.json file into a mapping."""
     p = Path(path)
     if not p.is_file():
-        raise SpecError(f"{p}: file not found")
-    text = p.read_text()
+        raise SpecError(f"{p}: file not found" + ("" if p.is_absolute() else f" (in {Path.cwd()})"))
+    size = p.stat().st_size
+    if size > MAX_SPEC_BYTES:
+        raise SpecError(f"{p}: {size} bytes, more than a spec may have ({MAX_SPEC_BYTES}); name scenes and "
+                        "spaces by path instead of inlining them")
+    raw = p.read_bytes()
+    is_json = p.suffix.lower() == ".json"
     try:
-        data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise SpecError(f"{p}: not valid {'JSON' if p.suffix.lower() == '.json' else 'YAML'}: {exc}") from None
+        text = raw.decode("utf-8")
+        if "\x00" in text:
+            raise UnicodeError("it holds NUL bytes")
+    except UnicodeError as exc:
+        raise SpecError(f"{p}: not a text file (UTF-8 {'JSON' if is_json else 'YAML'} expected: {exc})") from None
+    try:
+        data = json.loads(text, object_pairs_hook=_unique_keys) if is_json else yaml.load(text, Loader=_SpecLoader)
+    except (ValueError, yaml.YAMLError) as exc:  # JSONDecodeError is a ValueError
+        raise SpecError(f"{p}: not valid {'JSON' if is_json else 'YAML'}: {exc}") from None
+    except RecursionError:
+        raise SpecError(f"{p}: nested too deeply to be a spec") from None
     if not isinstance(data, dict):
         raise SpecError(f"{p}: the top level must be a mapping with a 'kind' field")
     return data
@@ -42,17 +100,22 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
         if err["type"] == "extra_forbidden":
             msg = "unknown key (a typo?); remove it or check the schema in schemas/json/"
         got = err.get("input")
-        got_s = "" if isinstance(got, dict) or err["type"] == "missing" else f" (got {got!r})"
+        got_s = "" if isinstance(got, dict) or err["type"] == "missing" else f" (got {_short(got)})"
         lines.append(f"{source}: {loc}: {msg}{got_s}")
     return "\n".join(lines)
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def parse(data: dict[str, Any], source: str, expect: type[BaseModel] | None = None) -> BaseModel:
     """Validate a mapping into the model its ``kind`` names (or ``expect``)."""
     kind = data.get("kind")
     if expect is None:
-        if kind not in KINDS:
-            raise SpecError(f"{source}: kind: must be one of {sorted(KINDS)} (got {kind!r})")
+        if not isinstance(kind, str) or kind not in KINDS:
+            raise SpecError(f"{source}: kind: must be one of {sorted(KINDS)} (got {_short(kind)})")
         expect = KINDS[kind]
     try:
         return expect.model_validate(data)
@@ -60,20 +123,28 @@ def parse(data: dict[str, Any], source: str, expect: type[BaseModel] | None = No
         raise SpecError(format_validation_error(exc, source)) from None
 
 
+def _beside(config: str | Path, value: str) -> Path:
+    """``value`` resolved against the directory of the file ``config`` (absolute values as they are)."""
+    return Path(value) if Path(value).is_absolute() else Path(os.path.normpath(Path(config).parent / value))
+
+
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
-    """Load and validate a spec/config file; relative space paths in a run config, and a
-    space's relative ``scene`` / ``scene_root``, resolve against the file's directory."""
+    """Load and validate a spec/config file. Relative paths in it resolve against the file's
+    directory: a run config's space paths and ``work_dir``, a space's ``scene`` / ``scene_root``."""
     model = parse(load_document(path), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
     if isinstance(model, RunConfig):
+        model.work_dir = str(_beside(path, model.work_dir))
         for n, entry in enumerate(model.dataset.spaces):
             if isinstance(entry.space, PerturbationSpace):
                 entry.space = entry.space.anchored(Path(path).parent)
             if isinstance(entry.space, str):
-                space_path = Path(entry.space)
-                if not space_path.is_absolute():
-                    space_path = Path(path).parent / space_path
+                space_path = _beside(path, entry.space)
+                if not space_path.is_file():
+                    raise SpecError(f"{path}: dataset.spaces.{n}.space: {entry.space!r} resolves to {space_path}, "
+                                    f"which does not exist (relative paths resolve against the config file's "
+                                    f"directory, {Path(path).parent.resolve()})")
                 try:
                     entry.space = load(space_path, PerturbationSpace)
                 except SpecError as exc:

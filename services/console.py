@@ -1,5 +1,6 @@
 """What every `mcdp` command shares: the stderr console, failing with an exit code, loading a
-spec with the errors of `mcdp validate`."""
+spec with the errors of `mcdp validate`. Messages carry user values (paths, spec values), so
+they are printed as plain text: only the label is styled, nothing is read as rich markup."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,13 +9,19 @@ from typing import NoReturn
 import typer
 from pydantic import BaseModel
 from rich.console import Console
+from rich.text import Text
 
 err = Console(stderr=True)
 
 
+def say(label: str, style: str, message: str) -> None:
+    """Print ``label`` in ``style``, then ``message`` exactly as it is, to stderr."""
+    err.print(Text.assemble((label, style), " ", message), highlight=False, soft_wrap=True)
+
+
 def fail(message: str, code: int = 2) -> NoReturn:
     """Print ``message`` as an error and exit with ``code`` (2: invalid input)."""
-    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    say("error:", "bold red", message)
     raise typer.Exit(code)
 
 

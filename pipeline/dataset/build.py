@@ -7,6 +7,7 @@ attempt number and the rejections are recorded with it).
 """
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Iterable, Iterator
 from importlib import metadata
 
@@ -30,6 +31,7 @@ from schemas.run import SPLITS, DatasetConfig
 
 #: Runs ``render_item`` for each of the items given, yielding as each one is done (any order).
 ItemRunner = Callable[[str, DatasetConfig, list[PlannedItem]], Iterable[object]]
+log = logging.getLogger(__name__)
 
 
 def _versions() -> dict[str, str]:
@@ -77,8 +79,12 @@ def open_store(path: str, cfg: DatasetConfig) -> DatasetStore:
 
 
 def missing_items(store: DatasetStore, cfg: DatasetConfig) -> list[PlannedItem]:
-    """Planned items the store does not hold complete."""
-    done = set(store.complete_items())
+    """Planned items the store does not hold complete and verified (reads every complete item;
+    one that fails verification is logged with the reason and rendered again)."""
+    bad = store.bad_items()
+    for index, reason in bad.items():
+        log.warning("%s: item %d fails verification (%s); rendering it again", store.path, index, reason)
+    done = set(store.complete_items()) - set(bad)
     return [item for item in plan_items(cfg) if item.index not in done]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
-from pipeline.store import COMPLETE, DatasetStore
+from pipeline.store import DatasetStore
 from schemas.run import SPLITS
 
 
@@ -48,10 +48,8 @@ def summarize(store: DatasetStore) -> list[GroupSummary]:
         for split in SPLITS:
             if space.get(f"{split}_count"):
                 group(space["scene"], split).planned += int(space[f"{split}_count"])
-    for i in store.item_indices():
+    for i in store.complete_items():  # attributes checked: one item's bad metadata never breaks this
         a = store.item_attrs(i) or {}
-        if a.get("status") != COMPLETE:
-            continue
         g = group(str(a.get("scene", "?")), str(a.get("split", "?")))
         g.complete += 1
         pruning = a.get("pruning") or {}

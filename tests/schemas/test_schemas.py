@@ -26,7 +26,7 @@ def test_exported_json_schemas_match_models():
 def test_quickstart_loads_from_yaml():
     cfg = load(REPO / "configs" / "quickstart.yaml")
     assert isinstance(cfg, RunConfig)
-    assert isinstance(cfg.dataset.space, PerturbationSpace)
+    assert isinstance(cfg.dataset.spaces[0].space, PerturbationSpace)
 
 
 def test_json_and_yaml_specs_load_the_same(tmp_path):
@@ -41,7 +41,7 @@ def test_json_and_yaml_specs_load_the_same(tmp_path):
     ({"camera_boxes": [{"min": [0, 2, 0], "max": [1, 1, 1]}]}, "camera_boxes.0"),
     ({"fov_deg": {"min": 10, "max": 200}}, "fov_deg"),
     ({"fov_dg": {"min": 10, "max": 20}}, "fov_dg"),
-    ({"count": 0}, "count"),
+    ({"seed": -1}, "seed"),
     ({"materials": {"floor": {"choices": [{"family": "plastic"}]}}}, "materials.floor.choices.0"),
     ({"materials": {"floor": {"choices": [{"family": "diffuse", "weight": -1}]}}}, "weight"),
 ])
@@ -69,9 +69,9 @@ FULL_SPACE = {
     "transforms": {"/World/Table": {"rotate_deg": {"min": -10, "max": 10}}},
     "lights": {"/World/CeilingLight": {"intensity_scale": {"min": 0.5, "max": 2}}},
     "stage": {"variants": {"/World/Chair": {"look": "red"}}, "camera": "/World/Camera"},
-    "pruning": {"max_attempts": 4, "max_flat_fraction": 0.9}, "count": 4, "seed": 2,
+    "pruning": {"max_attempts": 4, "max_flat_fraction": 0.9}, "seed": 2,
 }
-NUMBER_PATHS = ["fov_deg.min", "roll_deg.max", "count", "seed", "camera_boxes.1.weight",
+NUMBER_PATHS = ["fov_deg.min", "roll_deg.max", "pruning.preview_size", "seed", "camera_boxes.1.weight",
                 "materials.floor.choices.1.weight", "environment.rotation_deg.max",
                 "transforms./World/Table.rotate_deg.min", "lights./World/CeilingLight.intensity_scale.max",
                 "pruning.max_attempts", "pruning.max_flat_fraction", "hotspots.0.1", "up.2"]

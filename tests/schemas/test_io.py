@@ -1,0 +1,75 @@
+"""The spec loader bounds its input before trusting it, and resolves relative paths against the
+config file's directory."""
+import json
+import time
+
+import pytest
+
+from schemas.io import MAX_SPEC_BYTES, SpecError, load, load_document, parse
+from tests.conftest import REPO
+
+SPACE_YAML = ("kind: perturbation_space\nscene: living_room\nhotspots: [[0, 1, 0]]\n"
+              "camera_boxes:\n  - {min: [0, 1, 0], max: [1, 2, 1]}\n")
+BOMB = "kind: perturbation_space\n" + "".join(
+    f"l{i}: &l{i} [{', '.join([f'*l{i - 1}' if i else '1'] * 9)}]\n" for i in range(12))
+
+
+def test_an_alias_bomb_is_refused_at_once(tmp_path):
+    (tmp_path / "bomb.yaml").write_text(BOMB)
+    assert len(BOMB) < 2000
+    start = time.perf_counter()
+    with pytest.raises(SpecError, match=r"bomb\.yaml: not valid YAML: .*alias \*l0 is not allowed"):
+        load(tmp_path / "bomb.yaml")
+    assert time.perf_counter() - start < 1.0
+
+
+@pytest.mark.parametrize("name, text, message", [
+    ("dup.yaml", SPACE_YAML + "scene: kitchen\n", r"duplicate key 'scene'"),
+    ("dup.json", '{"kind": "perturbation_space", "kind": "run_config"}', r"duplicate key 'kind'"),
+    ("deep.yaml", "kind: " + "[" * 5000 + "]" * 5000 + "\n", r"nested too deeply|not valid YAML"),
+    ("deep.json", '{"kind": ' + "[" * 100000 + "]" * 100000 + "}", r"nested too deeply|not valid JSON"),
+    ("big.json", '{"kind": "' + "x" * 99 + '", "digits": ' + "9" * 5000 + "}", r"not valid JSON"),
+    ("list.yaml", "- 1\n- 2\n", r"top level must be a mapping"),
+])
+def test_malformed_documents_are_refused_naming_the_problem(tmp_path, name, text, message):
+    (tmp_path / name).write_text(text)
+    with pytest.raises(SpecError, match=message):
+        load_document(tmp_path / name)
+
+
+def test_binary_and_oversized_files_are_refused_before_parsing(tmp_path):
+    (tmp_path / "blob.yaml").write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(SpecError, match="not a text file"):
+        load_document(tmp_path / "blob.yaml")
+    (tmp_path / "nul.yaml").write_bytes(b"kind: perturbation_space\n\x00\n")
+    with pytest.raises(SpecError, match="NUL"):
+        load_document(tmp_path / "nul.yaml")
+    (tmp_path / "huge.yaml").write_text(SPACE_YAML + "# " + "x" * MAX_SPEC_BYTES + "\n")
+    start = time.perf_counter()
+    with pytest.raises(SpecError, match=f"more than a spec may have \\({MAX_SPEC_BYTES}\\)"):
+        load_document(tmp_path / "huge.yaml")
+    assert time.perf_counter() - start < 0.5
+
+
+@pytest.mark.parametrize("kind", [{"a": 1}, ["run_config"], 3, None])
+def test_kind_of_any_type_is_an_error_naming_kind(kind):
+    with pytest.raises(SpecError, match=r"x\.yaml: kind: must be one of"):
+        parse({"kind": kind}, "x.yaml")
+
+
+def test_work_dir_and_spaces_resolve_against_the_config_file(tmp_path, monkeypatch):
+    (tmp_path / "spaces").mkdir()
+    (tmp_path / "spaces" / "room.yaml").write_text(SPACE_YAML)
+    (tmp_path / "configs").mkdir()
+    cfg = {"kind": "run_config", "work_dir": "../out", "dataset": {"space": "../spaces/room.yaml"}}
+    (tmp_path / "configs" / "run.json").write_text(json.dumps(cfg))
+    monkeypatch.chdir(REPO)
+    loaded = load(tmp_path / "configs" / "run.json")
+    assert loaded.work_dir == str(tmp_path / "out")
+    assert loaded.dataset.spaces[0].space.scene == "living_room"
+    cfg["dataset"]["space"] = "room.yaml"
+    (tmp_path / "configs" / "run.json").write_text(json.dumps(cfg))
+    with pytest.raises(SpecError, match=r"dataset\.spaces\.0\.space: 'room\.yaml' resolves to .*configs/room\.yaml.*"
+                                        r"against the config file's directory, .*configs\)"):
+        load(tmp_path / "configs" / "run.json")
+    assert load(REPO / "configs" / "quickstart.yaml").work_dir == str(REPO / "runs")
