@@ -31,9 +31,9 @@ def render_previews(space: PerturbationSpace, count: int, width: int, spp: int) 
     camera's aspect) at ``spp`` with the render seed of each perturbation."""
     import mitsuba as mi
 
-    from pipeline.scenes import build_scene, load_scene
+    from pipeline.scenes import build_scene, load_space_scene
 
-    conv = load_scene(space.scene, options=space.stage)
+    conv = load_space_scene(space)
     aspect = conv.camera.aspect if conv.camera else 1.0
     scene = build_scene(conv, width, max(1, round(width / aspect)), PATH_TRACER)
     items = []

@@ -2,7 +2,7 @@
 know): material slots, prims, lights and the environment must exist."""
 from __future__ import annotations
 
-from pipeline.scenes.converted import ConvertedScene
+from pipeline.scenes.converted import ConvertedScene, PrimvarColor
 from pipeline.scenes.errors import SceneError
 from schemas.spec import PerturbationSpace
 
@@ -14,6 +14,11 @@ def check_space(space: PerturbationSpace, conv: ConvertedScene) -> None:
         if slot not in conv.slots:
             raise SceneError(f"materials.{slot}: unknown material slot; {space.scene} has "
                              f"{sorted(conv.slots)}")
+        base = conv.scene_dict[slot].base_color
+        if isinstance(base, PrimvarColor):
+            raise SceneError(f"materials.{slot}: this slot's colour comes per vertex from the primvar "
+                             f"{base.name!r} and cannot be given a material family; remove it from "
+                             "materials (or bind a material in the stage)")
     for prim in sorted(space.transforms):
         if not conv.movable(prim):
             movable = sorted(set(conv.sources.values()))

@@ -14,29 +14,44 @@ RGBTuple = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class TextureRef:
-    """An image file inside the scene root. The value read is ``scale * texel + bias`` of the
-    channels ``channels`` ('rgb', or one of 'r', 'g', 'b', 'a'); ``color_space`` is UsdUVTexture's
-    sourceColorSpace ('auto': sRGB for 8-bit images with 3 or 4 channels, else raw);
-    ``uv_transform`` a 3x3 row-major affine map applied to Mitsuba UVs before the lookup. Slot
-    textures always repeat (procedural families tile)."""
+    """An image file inside the scene root (a plain path, or ``package.usdz[inner/path]``). The
+    value read has one component per letter of ``channels`` (each of 'r', 'g', 'b', 'a': 'rgb',
+    'rrr', 'a', ...): ``scale[k] * texel[channels[k]] + bias[k]``; ``color_space`` is
+    UsdUVTexture's sourceColorSpace ('auto': sRGB for 8-bit images with 3 or 4 channels, else
+    raw); ``uv_transform`` a 3x3 row-major affine map applied to Mitsuba UVs before the lookup.
+    Slot textures always repeat (procedural families tile)."""
 
     path: str
     channels: str = "rgb"
     color_space: str = "auto"
-    scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
-    bias: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    scale: tuple[float, ...] = (1.0, 1.0, 1.0)
+    bias: tuple[float, ...] = (0.0, 0.0, 0.0)
     uv_transform: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    max_size: int = 2048
+
+
+@dataclass(frozen=True)
+class PrimvarColor:
+    """A base colour read per vertex from the mesh primvar ``name`` (a UsdPrimvarReader or
+    displayColor), times ``scale``; meshes without it use ``fallback`` (linear RGB)."""
+
+    name: str
+    fallback: RGBTuple = (0.18, 0.18, 0.18)
+    scale: RGBTuple = (1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)
 class SlotMaterial:
-    """One material slot as a principled BSDF: linear base colour, roughness and metallic
-    (constants or textures), transmission ``spec_trans`` with index of refraction ``eta``,
-    clearcoat, an optional tangent-space normal map and emitted radiance (W m^-2 sr^-1, per
-    channel; meshes of the slot become area emitters, not inside shape groups). ``two_sided``
-    when a doubleSided gprim uses it; ``source`` says what it came from."""
+    """One material slot as a principled BSDF: linear base colour (a constant, a texture or a
+    per-vertex primvar), roughness and metallic (constants or textures), transmission
+    ``spec_trans`` with index of refraction ``eta``, clearcoat, an optional tangent-space normal
+    map, ``opacity`` (1: opaque; a texture or a constant below 1 with ``opacity_threshold`` > 0
+    makes a cut-out mask: texels below the threshold are holes, a threshold of 0 blends) and
+    emitted radiance (W m^-2 sr^-1 per channel, a constant or a texture; meshes of the slot
+    become area emitters, not inside shape groups). ``two_sided`` when a doubleSided gprim uses
+    it; ``source`` says what it came from."""
 
-    base_color: RGBTuple | TextureRef
+    base_color: RGBTuple | TextureRef | PrimvarColor
     roughness: float | TextureRef
     metallic: float | TextureRef
     spec_trans: float = 0.0
@@ -44,9 +59,15 @@ class SlotMaterial:
     clearcoat: float = 0.0
     clearcoat_gloss: float = 1.0
     normal_map: TextureRef | None = None
-    emission: RGBTuple | None = None
+    opacity: float | TextureRef = 1.0
+    opacity_threshold: float = 0.0
+    emission: RGBTuple | TextureRef | None = None
     two_sided: bool = False
     source: str = "UsdPreviewSurface"
+
+    def masked(self) -> bool:
+        """True when the slot renders through a cut-out / blend mask."""
+        return isinstance(self.opacity, TextureRef) or (self.opacity_threshold > 0.0 and self.opacity < 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,13 +75,15 @@ class MeshData:
     """Triangle mesh bound to one material slot, in Mitsuba world space (or, inside a
     ``ShapeGroupData``, in the group's space). ``positions`` (V, 3) float32 metres, ``faces``
     (F, 3) uint32 counter-clockwise = front, ``normals`` (V, 3) float32 unit or None (flat),
-    ``uvs`` (V, 2) float32 (Mitsuba convention: v down) or None."""
+    ``uvs`` (V, 2) float32 (Mitsuba convention: v down) or None, ``colors`` (V, 3) float32 linear
+    RGB (the slot's ``PrimvarColor``) or None."""
 
     slot: str
     positions: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None
     uvs: np.ndarray | None = None
+    colors: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +143,10 @@ class ConvertedScene:
     Xformable prim to its world origin (metres), ``cameras`` lists the stage's cameras (``camera``
     is the one used, None when there is none), ``unsupported`` maps skipped prims to their type
     and ``counts`` counts converted prims by type. ``meters_per_unit`` and ``up_axis`` are the
-    stage's (geometry is already converted to metres, Y up)."""
+    stage's (geometry is already converted to metres, Y up). ``variant_sets`` lists every variant
+    set of the composed stage (prim -> set -> {"choices": [...], "selected": name}) and
+    ``stage_record`` the stage options as resolved (JSON-ready: scene, scene_root, variants
+    selected, camera, time_code, purposes, subdivision, default_sky)."""
 
     scene_dict: dict[str, Entry]
     camera: SceneCamera | None
@@ -133,6 +159,8 @@ class ConvertedScene:
     cameras: list[str] = field(default_factory=list)
     unsupported: dict[str, str] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
+    variant_sets: dict[str, dict[str, dict]] = field(default_factory=dict)
+    stage_record: dict = field(default_factory=dict)
 
     def keys_under(self, prim: str) -> list[str]:
         """Scene-dict keys converted from ``prim`` or its descendants."""

@@ -1,4 +1,4 @@
-"""Scene loading and Mitsuba scene building.
+"""Mitsuba scene building from a ``ConvertedScene``.
 
 ``build_scene`` registers what in-place perturbation needs (the converted scene and the base
 state of every slot and of the environment) under a token it sets as the scene's id, so
@@ -19,24 +19,27 @@ import math
 import uuid
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
 
 from pipeline.core.variant import select_variant
-from pipeline.scenes.assets import check_inside
-from pipeline.scenes.converted import ConvertedScene, EnvironmentData, InstancesData, MeshData, ShapeGroupData
+from pipeline.scenes.converted import (
+    ConvertedScene,
+    EnvironmentData,
+    InstancesData,
+    MeshData,
+    PrimvarColor,
+    ShapeGroupData,
+    SlotMaterial,
+    TextureRef,
+)
 from pipeline.scenes.environment import EnvState, base_env, envmap_dict
 from pipeline.scenes.errors import SceneError
 from pipeline.scenes.framing import framing_camera
-from pipeline.scenes.library import BUILTIN_SCENES, builtin_scene_path
-from pipeline.scenes.slots import SlotState, base_state, slot_bsdf
-from pipeline.scenes.usd import convert_stage
-from pipeline.scenes.usd_stage import open_stage
-from schemas.spec import PerturbationSpace, StageOptions
+from pipeline.scenes.slots import COLOR_ATTRIBUTE, SlotState, base_state, slot_bsdf
+from pipeline.scenes.textures import load_texture
 
-SCENE_SUFFIXES = (".usd", ".usda", ".usdc")
 REGISTRY_SIZE = 32
 
 
@@ -66,38 +69,6 @@ def _ensure_variant() -> None:
         select_variant()
 
 
-def _choices() -> str:
-    return (f"built-in scenes: {', '.join(sorted(BUILTIN_SCENES))}; otherwise pass a path to a "
-            f"{'/'.join(SCENE_SUFFIXES)} file")
-
-
-def load_scene(ref: str, root: str | Path | None = None,
-               options: StageOptions | None = None) -> ConvertedScene:
-    """Convert a built-in scene (by name) or a USD file opened with ``options``. The file, every
-    layer it composes and every asset path it holds must lie inside the scene root (SceneError
-    otherwise): ``root`` when given (a relative ``ref`` is then taken relative to it), else the
-    file's directory; a built-in scene's root is its cache directory."""
-    if ref in BUILTIN_SCENES:
-        path = builtin_scene_path(ref)
-        return convert_stage(open_stage(path, path.parent, options), options)
-    path = Path(ref).expanduser()
-    if root is not None:
-        path = Path(root) / path
-        check_inside(path, Path(root), "scene")
-    if path.suffix.lower() not in SCENE_SUFFIXES:
-        raise SceneError(f"unknown scene {ref!r}; {_choices()}")
-    if not path.is_file():
-        raise SceneError(f"scene file {path} not found; {_choices()}")
-    return convert_stage(open_stage(path, Path(root) if root is not None else path.parent, options),
-                         options)
-
-
-def load_space_scene(space: PerturbationSpace) -> ConvertedScene:
-    """The scene of a perturbation space, opened as the space says (scene, stage options): the
-    one place preview, pruning, references, datasets and evaluation open a space's scene."""
-    return load_scene(space.scene, options=space.stage)
-
-
 def rolled_up(origin, target, up, roll_deg: float) -> np.ndarray:
     """``up`` rotated by ``roll_deg`` about the view direction (right-hand rule about the
     forward direction); SceneError for a zero view direction or an up vector parallel to it."""
@@ -119,12 +90,21 @@ def look_at(origin, target, up, roll_deg: float = 0.0) -> mi.ScalarTransform4f:
                                           up=[float(v) for v in rolled])
 
 
-def _mesh(name: str, data: MeshData, bsdf: mi.BSDF, emission) -> mi.Mesh:
+def _radiance(emission: tuple | TextureRef) -> dict:
+    """Area-emitter radiance: a constant, or a 3-channel texture (linear, repeating)."""
+    if not isinstance(emission, TextureRef):
+        return {"type": "rgb", "value": [float(c) for c in emission]}
+    data = np.ascontiguousarray(load_texture(emission), dtype=np.float32)
+    return {"type": "bitmap", "bitmap": mi.Bitmap(data), "raw": True, "filter_type": "bilinear",
+            "wrap_mode": "repeat", "to_uv": mi.ScalarAffineTransform3f(mi.ScalarMatrix3f(
+                np.asarray(emission.uv_transform).reshape(3, 3)))}
+
+
+def _mesh(name: str, data: MeshData, bsdf: mi.BSDF, material: SlotMaterial, emissive: bool) -> mi.Mesh:
     props = mi.Properties()
     props["bsdf"] = bsdf
-    if emission is not None:
-        props["emitter"] = mi.load_dict({"type": "area", "radiance": {
-            "type": "rgb", "value": [float(c) for c in emission]}})
+    if emissive and material.emission is not None:
+        props["emitter"] = mi.load_dict({"type": "area", "radiance": _radiance(material.emission)})
     mesh = mi.Mesh(name, vertex_count=len(data.positions), face_count=len(data.faces), props=props,
                    has_vertex_normals=data.normals is not None,
                    has_vertex_texcoords=data.uvs is not None)
@@ -136,6 +116,12 @@ def _mesh(name: str, data: MeshData, bsdf: mi.BSDF, emission) -> mi.Mesh:
     if data.uvs is not None:
         params["vertex_texcoords"] = mi.Float(data.uvs.ravel())
     params.update()
+    if isinstance(material.base_color, PrimvarColor):
+        base = material.base_color
+        colors = data.colors if data.colors is not None else np.broadcast_to(
+            np.asarray(base.fallback, np.float32), (len(data.positions), 3))
+        mesh.add_attribute(COLOR_ATTRIBUTE, 3, mi.Float(np.ascontiguousarray(
+            np.clip(colors * np.asarray(base.scale, np.float32), 0.0, 1.0), dtype=np.float32).ravel()))
     return mesh
 
 
@@ -153,9 +139,9 @@ def mitsuba_dict(conv: ConvertedScene, states: dict[str, SlotState], env: EnvSta
         if key in bsdfs:
             continue
         if isinstance(value, MeshData):
-            d[key] = _mesh(key, value, bsdfs[value.slot], conv.scene_dict[value.slot].emission)
+            d[key] = _mesh(key, value, bsdfs[value.slot], conv.scene_dict[value.slot], True)
         elif isinstance(value, ShapeGroupData):
-            d[key] = {"type": "shapegroup", **{k: _mesh(k, m, bsdfs[m.slot], None)
+            d[key] = {"type": "shapegroup", **{k: _mesh(k, m, bsdfs[m.slot], conv.scene_dict[m.slot], False)
                                                for k, m in value.meshes.items()}}
         elif isinstance(value, InstancesData):
             for i, to_world in enumerate(value.to_worlds):

@@ -1,7 +1,9 @@
 """Polygons -> world-space triangles: any polygon counts (convex faces fanned, concave ones ear
-clipped), holeIndices dropped, leftHanded / mirrored winding fixed, normals and UVs of any
-interpolation (vertex, varying, faceVarying, uniform, constant; indexed primvars flattened).
-Meshes without UVs get box-projected UVs in metres (the dominant axis of each triangle)."""
+clipped), holeIndices dropped, leftHanded / mirrored winding fixed, normals, UVs and colours of
+any interpolation (vertex, varying, faceVarying, uniform, constant; indexed primvars flattened).
+Meshes without UVs get box-projected UVs in metres (the dominant axis of each triangle); smooth
+surfaces (subdivided or skinned) get area-weighted vertex normals. Non-finite points or normals
+are errors naming the prim."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,6 +12,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from pipeline.scenes.converted import MeshData
+from pipeline.scenes.errors import SceneError
 
 #: Names tried, in order, for the UV primvar when the material names none.
 UV_NAMES = ("st", "st0", "st_0", "UVMap", "uv", "map1")
@@ -21,7 +24,9 @@ _TEXCOORD_TYPES = (Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.Float2
 class Polygons:
     """A polygon mesh in prim-local coordinates: ``points`` (P, 3), ``counts`` (F,) corners per
     face, ``indices`` (C,) point per corner, optional ``normals`` (N, 3) and ``uvs`` (U, 2) (USD
-    convention, t up) with their interpolation tokens; ``holes`` face indices to drop."""
+    convention, t up) and ``colors`` (K, 3) linear RGB with their interpolation tokens; ``holes``
+    face indices to drop; ``smooth``: without normals, shade with smooth vertex normals (else
+    flat)."""
 
     points: np.ndarray
     counts: np.ndarray
@@ -32,19 +37,24 @@ class Polygons:
     uv_interp: str = UsdGeom.Tokens.vertex
     left_handed: bool = False
     holes: np.ndarray | None = None
+    colors: np.ndarray | None = None
+    color_interp: str = UsdGeom.Tokens.vertex
+    smooth: bool = False
 
 
 @dataclass(frozen=True, eq=False)
 class Triangles:
-    """Triangulated mesh: per element (a unique (point, normal, uv) combination) ``positions``
-    (E, 3), ``normals`` (E, 3) or None, ``uvs`` (E, 2) (Mitsuba convention); ``tris`` (T, 3)
-    element indices, counter-clockwise; ``tri_face`` (T,) the polygon each triangle comes from."""
+    """Triangulated mesh: per element (a unique (point, normal, uv, colour) combination)
+    ``positions`` (E, 3), ``normals`` (E, 3) or None, ``uvs`` (E, 2) (Mitsuba convention),
+    ``colors`` (E, 3) or None; ``tris`` (T, 3) element indices, counter-clockwise; ``tri_face``
+    (T,) the polygon each triangle comes from."""
 
     positions: np.ndarray
     normals: np.ndarray | None
     uvs: np.ndarray
     tris: np.ndarray
     tri_face: np.ndarray
+    colors: np.ndarray | None = None
 
 
 def _array(value, dtype, width: int | None = None) -> np.ndarray:
@@ -72,11 +82,23 @@ def uv_primvar_name(mesh: UsdGeom.Mesh, preferred: str | None) -> str | None:
     return None
 
 
-def mesh_polygons(mesh: UsdGeom.Mesh, time: Usd.TimeCode, uv_name: str | None,
-                  warnings: list[str]) -> Polygons | None:
-    """The polygons of a UsdGeom.Mesh at ``time``; None (with a warning) when malformed."""
+def finite(values: np.ndarray, what: str, prim) -> np.ndarray:
+    """``values`` when every entry is finite; else SceneError naming the prim."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        raise SceneError(f"{prim}: {int(bad.any(axis=-1).sum()) if values.ndim > 1 else int(bad.sum())} "
+                         f"non-finite {what} (NaN or Inf); fix the asset")
+    return values
+
+
+def mesh_polygons(mesh: UsdGeom.Mesh, time: Usd.TimeCode, uv_name: str | None, color_name: str | None,
+                  warnings: list[str], points=None) -> Polygons | None:
+    """The polygons of a UsdGeom.Mesh at ``time`` (``points`` overrides its points: skinning);
+    ``color_name`` the colour primvar the slot reads, if any. None (with a warning) when
+    malformed; SceneError for non-finite points or normals."""
     path = mesh.GetPath()
-    points = _array(mesh.GetPointsAttr().Get(time), np.float64, 3)
+    points = finite(_array(mesh.GetPointsAttr().Get(time) if points is None else points, np.float64, 3),
+                    "points", f"mesh {path}")
     counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
     indices = _array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
     in_range = len(indices) == 0 or (indices.min() >= 0 and indices.max() < len(points))
@@ -89,11 +111,14 @@ def mesh_polygons(mesh: UsdGeom.Mesh, time: Usd.TimeCode, uv_name: str | None,
         values = mesh.GetNormalsAttr().Get(time)
         if values is not None and len(values):
             normals, n_interp = _array(values, np.float64, 3), mesh.GetNormalsInterpolation()
+    if normals is not None:
+        finite(normals, "normals", f"mesh {path}")
     name = uv_primvar_name(mesh, uv_name)
     uvs, uv_interp = _primvar(mesh, name, time, 2) if name else (None, "")
+    colors, c_interp = _primvar(mesh, color_name, time, 3) if color_name else (None, "")
     return Polygons(points, counts, indices, normals, n_interp, uvs, uv_interp,
                     mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded,
-                    _array(mesh.GetHoleIndicesAttr().Get(time), np.int64))
+                    _array(mesh.GetHoleIndicesAttr().Get(time), np.int64), colors, c_interp or UsdGeom.Tokens.vertex)
 
 
 def _is_convex(pts: np.ndarray) -> np.ndarray:
@@ -218,25 +243,61 @@ def triangulate(poly: Polygons, world: np.ndarray, label: str,
         warnings.append(f"{label}: {len(uvs)} {poly.uv_interp} UVs, expected "
                         f"{_expected(poly.uv_interp, poly)}; box-projected UVs used")
         uvs = None
+    colors = poly.colors
+    if colors is not None and len(colors) != _expected(poly.color_interp, poly):
+        warnings.append(f"{label}: {len(colors)} {poly.color_interp} colours, expected "
+                        f"{_expected(poly.color_interp, poly)}; the slot's fallback colour used")
+        colors = None
 
     point_of = indices[corners]  # (T, 3)
-    n_of = (_source(poly.normal_interp, counts, indices)[corners] if normals is not None
-            else np.zeros_like(corners))
+    if normals is None and poly.smooth:
+        normals, n_of = _vertex_normals(points, point_of), point_of
+    else:
+        n_of = (_source(poly.normal_interp, counts, indices)[corners] if normals is not None
+                else np.zeros_like(corners))
     if uvs is not None:
         uv_of = _source(poly.uv_interp, counts, indices)[corners]
     else:
         p = points[point_of]
         face_n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
         uv_of = np.repeat(np.argmax(np.abs(face_n), axis=1)[:, None], 3, axis=1)
-    keys = np.stack([point_of.ravel(), n_of.ravel(), uv_of.ravel()], axis=1)
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    c_of = _source(poly.color_interp, counts, indices)[corners] if colors is not None else np.zeros_like(corners)
+    unique, inverse = _unique_rows([point_of.ravel(), n_of.ravel(), uv_of.ravel(), c_of.ravel()])
     positions = points[unique[:, 0]]
     if uvs is not None:
         uv = uvs[unique[:, 2]] * [1.0, -1.0] + [0.0, 1.0]
     else:
         uv = _box_uv(positions, unique[:, 2]) * [1.0, -1.0] + [0.0, 1.0]
     return Triangles(positions, None if normals is None else normals[unique[:, 1]], uv,
-                     inverse.reshape(-1, 3), tri_face)
+                     inverse.reshape(-1, 3), tri_face, None if colors is None else colors[unique[:, 3]])
+
+
+def _vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """(P, 3) area-weighted unit vertex normals of triangles ``tris`` (T, 3) over ``points``."""
+    p = points[tris]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    acc = np.zeros_like(points)
+    for k in range(3):
+        np.add.at(acc, tris[:, k], face)
+    length = np.linalg.norm(acc, axis=1, keepdims=True)
+    return np.where(length > 1e-30, acc / np.maximum(length, 1e-30), [0.0, 0.0, 1.0])
+
+
+def _unique_rows(columns: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(unique rows (U, K), inverse (N,)) of the non-negative integer columns (N,) each, through
+    one packed int64 key when the value ranges allow (much less memory than rows)."""
+    sizes = [int(c.max()) + 1 if len(c) else 1 for c in columns]
+    if float(np.prod([float(n) for n in sizes])) < 2.0 ** 62:
+        key = np.zeros(len(columns[0]), dtype=np.int64)
+        for column, size in zip(columns, sizes):
+            key = key * size + column
+        packed, inverse = np.unique(key, return_inverse=True)
+        rows = np.empty((len(packed), len(columns)), dtype=np.int64)
+        for k in range(len(columns) - 1, -1, -1):
+            packed, rows[:, k] = np.divmod(packed, sizes[k])
+        return rows, inverse.reshape(-1)
+    unique, inverse = np.unique(np.stack(columns, axis=1), axis=0, return_inverse=True)
+    return unique, inverse.reshape(-1)
 
 
 def split_by_slot(tri: Triangles, face_slot: np.ndarray, slots: list[str]) -> list[MeshData]:
@@ -249,7 +310,8 @@ def split_by_slot(tri: Triangles, face_slot: np.ndarray, slots: list[str]) -> li
             continue
         used, inverse = np.unique(sel.ravel(), return_inverse=True)
         normals = None if tri.normals is None else tri.normals[used].astype(np.float32)
+        colors = None if tri.colors is None else tri.colors[used].astype(np.float32)
         out.append(MeshData(slot, tri.positions[used].astype(np.float32),
                             inverse.reshape(-1, 3).astype(np.uint32), normals,
-                            tri.uvs[used].astype(np.float32)))
+                            tri.uvs[used].astype(np.float32), colors))
     return out

@@ -1,14 +1,34 @@
-"""Opening a USD stage: root confinement, variant selections (authored in the session layer) and
-the time code that time samples are read at."""
+"""Opening a USD stage: root confinement, MaterialX documents (converted to in-memory layers
+that the referencing layers are pointed at, in memory only), variant selections (authored in the
+session layer; the files are never modified), missing layers, and the time code that time
+samples are read at."""
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from pxr import Usd
+from pxr import Sdf, Usd, UsdUtils
 
-from pipeline.scenes.assets import check_layer_tree, check_stage_assets
+from pipeline.scenes.assets import LayerTree, check_missing, check_stage_assets, walk_layer_tree
 from pipeline.scenes.errors import SceneError
+from pipeline.scenes.mtlx import MaterialXError, mtlx_layer
 from schemas.spec import StageOptions
+
+#: Converted MaterialX documents by (path, mtime): the layer (empty when unreadable) and why
+#: it is unreadable (None when it was read). Kept for the process so that every layer pointed
+#: at one always finds it.
+_MTLX_LAYERS: dict[tuple[str, float], tuple[Sdf.Layer, str | None]] = {}
+
+
+@dataclass
+class OpenedStage:
+    """A composed stage, the layer tree that was walked to open it (its layers kept alive) and
+    warnings about what was read around it (unreadable MaterialX documents)."""
+
+    stage: Usd.Stage
+    tree: LayerTree
+    warnings: list[str] = field(default_factory=list)
 
 
 def stage_time(stage: Usd.Stage, time_code: float | None = None) -> Usd.TimeCode:
@@ -41,14 +61,43 @@ def select_variants(stage: Usd.Stage, variants: dict[str, dict[str, str]]) -> No
                 sets.GetVariantSet(name).SetVariantSelection(choice)
 
 
-def open_stage(path: Path, root: Path, options: StageOptions | None = None) -> Usd.Stage:
-    """Open a USD file with every payload loaded and ``options``' variant selections applied;
-    SceneError for a layer or asset outside ``root`` (checked before the stage is opened, and
-    again after composition)."""
+def _mtlx(path: str) -> tuple[Sdf.Layer, str | None]:
+    key = (path, os.path.getmtime(path))
+    if key not in _MTLX_LAYERS:
+        try:
+            _MTLX_LAYERS[key] = (mtlx_layer(path), None)
+        except MaterialXError as exc:
+            _MTLX_LAYERS[key] = (Sdf.Layer.CreateAnonymous(f"{Path(path).name}.unreadable.usda"), str(exc))
+    return _MTLX_LAYERS[key]
+
+
+def _point_at_mtlx_layers(tree: LayerTree) -> dict[str, str]:
+    """Point every reference to a MaterialX document at its converted layer (edits of the
+    referencing layers in memory, never saved). Returns unreadable layer id -> reason."""
+    unreadable: dict[str, str] = {}
+    by_referrer: dict[str, dict[str, str]] = {}
+    for dep in tree.mtlx:
+        layer, reason = _mtlx(dep.path)
+        by_referrer.setdefault(dep.referrer, {})[dep.asset] = layer.identifier
+        if reason is not None:
+            unreadable[layer.identifier] = f"{reason} (referenced from {dep.referrer})"
+    for layer in tree.layers.values():
+        mapping = by_referrer.get(layer.identifier)
+        if mapping:
+            UsdUtils.ModifyAssetPaths(layer, lambda asset, mapping=mapping: mapping.get(asset, asset))
+    return unreadable
+
+
+def open_stage(path: Path, root: Path, options: StageOptions | None = None) -> OpenedStage:
+    """Open a USD file (.usd/.usda/.usdc/.usdz) with every payload loaded and ``options``'
+    variant selections applied; SceneError for a layer or asset outside ``root`` (checked
+    before the stage is opened, and again after composition) and for a missing layer the
+    composed stage needs."""
     options = options or StageOptions()
-    check_layer_tree(path, root)
     if not path.is_file():
         raise SceneError(f"scene file {path} does not exist")
+    tree = walk_layer_tree(path, root)
+    unreadable = _point_at_mtlx_layers(tree)
     try:
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     except Exception as exc:  # pxr raises Tf.ErrorException with the parser's message
@@ -57,5 +106,9 @@ def open_stage(path: Path, root: Path, options: StageOptions | None = None) -> U
         raise SceneError(f"cannot open USD stage {path}")
     if options.variants:
         select_variants(stage, options.variants)
+    check_missing(stage, tree)
     check_stage_assets(stage, root, stage_time(stage, options.time_code))
-    return stage
+    used = {layer.identifier for layer in stage.GetUsedLayers()}
+    warnings = [f"MaterialX document skipped: {reason}; its materials fall back to displayColor or grey"
+                for identifier, reason in sorted(unreadable.items()) if identifier in used]
+    return OpenedStage(stage, tree, warnings)

@@ -135,9 +135,8 @@ def test_materialx_is_approximated_and_unknown_shaders_fall_back(tmp_path):
     approx = conv.scene_dict["mtlx"]
     assert approx.base_color == pytest.approx((0.4, 0.16, 0.08)) and approx.metallic == 1.0
     assert approx.source == "MaterialX ND_standard_surface_surfaceshader"
-    fallback = conv.scene_dict["World_B"].slot
-    assert fallback == "display_800080"
-    assert conv.scene_dict[fallback].base_color == pytest.approx((0.5, 0.0, 0.5))
-    text = "\n".join(conv.warnings)
-    assert "approximated by a principled BSDF" in text and "found SomeStudioShader" in text
-    assert "displayColor averaged" in text
+    fallback = conv.scene_dict["World_B"]
+    assert fallback.slot == "displayColor"  # per-vertex colours, read through a mesh attribute
+    np.testing.assert_allclose(np.sort(fallback.colors[:, 0]), [0, 0, 1, 1])
+    assert conv.scene_dict["displayColor"].base_color.fallback == pytest.approx((0.5, 0.0, 0.5))
+    assert "found SomeStudioShader" in "\n".join(conv.warnings)

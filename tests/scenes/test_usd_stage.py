@@ -108,8 +108,12 @@ def test_purposes_visibility_instances_and_subdivision():
     assert conv.counts["instance"] == 3
     assert sorted(n for n in names if n.startswith("World_Inst")) == [f"World_Inst{i}_Tri" for i in range(3)]
     np.testing.assert_allclose(meshes(conv)["World_Inst2_Tri"].positions.min(axis=0), [10, 0, 0])
-    assert any("request subdivision (first: /World/Smooth); their control cage is rendered" in w
-               for w in conv.warnings)
+    assert len(meshes(conv)["World_Smooth"].faces) == 8  # one Catmull-Clark level: 4 quads
+    cage = convert_stage(stage, StageOptions(subdivision_level=0, purposes=["proxy"]))
+    assert len(meshes(cage)["World_Smooth"].faces) == 2
+    assert {"World_Proxy", "World_Default"} <= set(meshes(cage)) and "World_Render" not in meshes(cage)
+    assert any("1 subdivision meshes render their control cage (stage.subdivision_level is 0; first: "
+               "/World/Smooth)" in w for w in cage.warnings)
 
 
 def test_unopenable_stage_is_a_scene_error(tmp_path):
