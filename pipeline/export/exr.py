@@ -37,6 +37,10 @@ CHANNEL_SUFFIXES: dict[str, tuple[str, ...]] = {
 
 #: Custom header attributes this module writes and ``read_exr_attrs`` returns.
 ATTRS = ("item", "half", "spp", "scene")
+#: Largest image ``read_exr`` accepts (8192 x 8192 px, the largest render) and most channels (a
+#: full file has 22): checked in the header, before any pixel is allocated.
+MAX_PIXELS = 8192 * 8192
+MAX_CHANNELS = 64
 
 
 def _suffixes(layer: str) -> tuple[str, ...]:
@@ -61,11 +65,39 @@ def write_exr(path: str, buffers: dict[str, np.ndarray], attrs: dict[str, int | 
         f.write(str(tmp))
 
 
+def _header(path: str) -> dict:
+    """The header of a single-part flat EXR whose size and channels pass the caps (ValueError
+    naming what is wrong otherwise); reads no pixels."""
+    try:
+        with OpenEXR.File(str(path), header_only=True) as f:
+            parts, header = len(f.parts), dict(f.header())
+    except (RuntimeError, ValueError, IndexError) as exc:  # what OpenEXR raises for a file it cannot parse
+        raise ValueError(f"{path}: not an OpenEXR file ({exc})") from None
+    if parts != 1 or header.get("type") not in (OpenEXR.scanlineimage, OpenEXR.tiledimage):
+        raise ValueError(f"{path}: a {parts}-part {header.get('type')} file; expected one flat scanline or tiled part")
+    (x0, y0), (x1, y1) = (np.asarray(v, dtype=np.int64) for v in header["dataWindow"])
+    width, height = x1 - x0 + 1, y1 - y0 + 1
+    if width < 1 or height < 1 or width * height > MAX_PIXELS:
+        raise ValueError(f"{path}: data window {width} x {height} px is outside 1 .. {MAX_PIXELS} px")
+    channels = header["channels"]
+    if not 1 <= len(channels) <= MAX_CHANNELS:
+        raise ValueError(f"{path}: {len(channels)} channels; expected 1 .. {MAX_CHANNELS}")
+    sub = [c.name for c in channels if (c.xSampling, c.ySampling) != (1, 1)]
+    if sub:
+        raise ValueError(f"{path}: channels {sub} are subsampled; expected full resolution")
+    return header
+
+
 def read_exr(path: str) -> dict[str, np.ndarray]:
     """Read a file written by ``write_exr``: layer name -> (H, W, C) float32, channels in
-    ``CHANNEL_SUFFIXES`` order."""
-    with OpenEXR.File(str(path), separate_channels=True) as f:
-        pixels = {name: ch.pixels for name, ch in f.channels().items()}
+    ``CHANNEL_SUFFIXES`` order. The header is checked first (``MAX_PIXELS``, ``MAX_CHANNELS``,
+    one flat part); any malformed file is a ValueError naming the path."""
+    _header(path)
+    try:
+        with OpenEXR.File(str(path), separate_channels=True) as f:
+            pixels = {name: ch.pixels for name, ch in f.channels().items()}
+    except (RuntimeError, ValueError, IndexError) as exc:
+        raise ValueError(f"{path}: its pixels cannot be read (truncated or corrupt? {exc})") from None
     layers: dict[str, dict[str, np.ndarray]] = {}
     for name, px in pixels.items():
         layer, _, suffix = name.rpartition(".")
@@ -80,10 +112,11 @@ def read_exr(path: str) -> dict[str, np.ndarray]:
 
 
 def read_exr_attrs(path: str) -> dict[str, int | str]:
-    """The custom header attributes (``ATTRS``) present in the EXR at ``path``."""
-    with OpenEXR.File(str(path), header_only=True) as f:
-        header = dict(f.header())
-    return {k: header[k] for k in ATTRS if k in header}
+    """The custom header attributes (``ATTRS``) present in the EXR at ``path``, each of the type
+    ``write_exr`` gives it (others are dropped)."""
+    header = _header(path)
+    kinds = {"item": int, "half": str, "spp": int, "scene": str}
+    return {k: header[k] for k in ATTRS if isinstance(header.get(k), kinds[k])}
 
 
 def _name(index: int, tag: str) -> str:

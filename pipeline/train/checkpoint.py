@@ -9,10 +9,12 @@ summary). It is self-contained: denoising needs no patch store. A resumable chec
 from __future__ import annotations
 
 import logging
+import pickle
 from collections.abc import Mapping
 
 import numpy as np
 import torch
+from pydantic import ValidationError
 
 from pipeline.core.atomic import atomic_path
 from pipeline.store.item import FEATURE_CHANNELS
@@ -48,15 +50,40 @@ def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: 
 
 
 def read_checkpoint(path: str) -> dict:
-    """The checkpoint dict, after checking it is one this code can use."""
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    """The checkpoint dict, after checking it is one this code can use: a ValueError naming the
+    path and the problem for anything else (not a torch file, truncated, a pickle payload, not a
+    dict, a key missing or of the wrong type, another version, non-finite weights)."""
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"{path}: not a checkpoint this code can read ({first[:200]})") from None
+    if not isinstance(ckpt, dict):
+        raise ValueError(f"{path}: holds a {type(ckpt).__name__}, not a checkpoint dict")
     if ckpt.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')}, this code reads {CHECKPOINT_VERSION} "
-                         "(the network changed; retrain)")
-    cfg = TrainingConfig.model_validate(ckpt["config"])
+        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')!r:.40}, this code reads "
+                         f"{CHECKPOINT_VERSION} (the network changed; retrain)")
+    kinds = {"config": dict, "features": dict, "state_dict": dict, "steps": int}
+    wrong = [k for k, kind in kinds.items() if not isinstance(ckpt.get(k), kind)]
+    if wrong:
+        raise ValueError(f"{path}: key(s) {', '.join(wrong)} missing or of the wrong type")
+    try:
+        cfg = TrainingConfig.model_validate(ckpt["config"])
+    except ValidationError as exc:
+        raise ValueError(f"{path}: its training config is invalid ({exc.errors()[0]['loc']}: "
+                         f"{exc.errors()[0]['msg']})") from None
     if ckpt["features"] != feature_layout(cfg.color_features):
         raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes "
                          f"{feature_layout(cfg.color_features)}")
+    tensors = ckpt["state_dict"]
+    if not all(isinstance(v, torch.Tensor) for v in tensors.values()):
+        raise ValueError(f"{path}: state_dict holds values that are not tensors")
+    bad = {k: int((~torch.isfinite(v)).sum()) for k, v in tensors.items() if v.is_floating_point()}
+    bad = {k: n for k, n in bad.items() if n}
+    if bad:
+        raise ValueError(f"{path}: {sum(bad.values())} weights are NaN or infinite (in {', '.join(sorted(bad)[:3])}"
+                         f"{' ...' if len(bad) > 3 else ''}); the training diverged: retrain, e.g. with a lower "
+                         "learning_rate")
     return ckpt
 
 
@@ -98,10 +125,23 @@ class Denoiser:
         return out[0].permute(1, 2, 0).numpy().astype(np.float32, copy=False)
 
 
+def nonfinite_pixels(buffers: Mapping[str, np.ndarray]) -> int:
+    """Pixels with a NaN or infinite value in any of the ``INPUT_BUFFERS`` (each (H, W, C))."""
+    bad = np.zeros(np.shape(buffers["color"])[:2], dtype=bool)
+    for name in INPUT_BUFFERS:
+        bad |= ~np.isfinite(buffers[name]).all(axis=-1)
+    return int(bad.sum())
+
+
 def load_denoiser(path: str, device: str = "cpu") -> Denoiser:
-    """Rebuild the ``Denoiser`` saved at ``path`` on ``device`` ('cpu', 'cuda' or 'auto')."""
+    """Rebuild the ``Denoiser`` saved at ``path`` on ``device`` ('cpu', 'cuda' or 'auto'); a
+    ValueError names whatever makes the checkpoint unusable."""
     ckpt = read_checkpoint(path)
     cfg = TrainingConfig.model_validate(ckpt["config"])
     model = DenoisingNet(cfg)
-    model.load_state_dict(ckpt["state_dict"])
+    try:
+        model.load_state_dict(ckpt["state_dict"])
+    except RuntimeError as exc:
+        raise ValueError(f"{path}: its weights do not fit the network its config describes "
+                         f"({str(exc).splitlines()[0][:200]})") from None
     return Denoiser(model, cfg, int(ckpt["steps"]), resolve_device(device))

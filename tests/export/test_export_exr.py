@@ -3,8 +3,9 @@ import os
 import numpy as np
 import pytest
 
-from pipeline.export.exr import read_exr, read_exr_attrs, write_exr, write_item_exr
+from pipeline.export.exr import MAX_CHANNELS, read_exr, read_exr_attrs, write_exr, write_item_exr
 from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
+from tests.export.malformed import huge_window, many_channels, truncated
 
 
 def _item(index: int = 17, ladder: tuple[int, ...] = (2, 4), h: int = 5, w: int = 7) -> Item:
@@ -59,3 +60,25 @@ def test_write_exr_rejects_unknown_layers_and_wrong_channel_counts(tmp_path):
         write_exr(str(tmp_path / "x.exr"), {"motion": np.zeros((2, 2, 2), np.float32)}, {})
     with pytest.raises(ValueError, match="shape"):
         write_exr(str(tmp_path / "x.exr"), {"depth": np.zeros((2, 2, 3), np.float32)}, {})
+
+
+def test_malformed_files_are_refused_from_their_header(tmp_path):
+    import resource
+    import time
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=r"data window 200000 x 200000 px is outside"):
+        read_exr(str(huge_window(tmp_path / "huge.exr")))
+    assert time.perf_counter() - start < 1.0
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 100_000  # KiB: nothing allocated
+    with pytest.raises(ValueError, match=f"{MAX_CHANNELS + 1} channels"):
+        read_exr(str(many_channels(tmp_path / "wide.exr", MAX_CHANNELS + 1)))
+    (tmp_path / "text.exr").write_text("not an image")
+    with pytest.raises(ValueError, match="not an OpenEXR file"):
+        read_exr(str(tmp_path / "text.exr"))
+    with pytest.raises(ValueError, match="not an OpenEXR file"):
+        read_exr_attrs(str(tmp_path / "text.exr"))
+    cut = truncated(tmp_path / "cut.exr", {"color": np.random.default_rng(0).random((64, 64, 3), dtype=np.float32)})
+    with pytest.raises(ValueError, match="cut.exr"):
+        read_exr(str(cut))

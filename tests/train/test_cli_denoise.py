@@ -2,6 +2,7 @@
 import json
 
 import numpy as np
+import torch
 import typer
 from typer.testing import CliRunner
 
@@ -47,3 +48,78 @@ def test_denoise_a_full_exr_and_split_files(trained, held_out, tmp_path):
     assert res.exit_code == 2 and "albedo" in res.output and "disagree" in res.output
     res = runner.invoke(app, [*args, "--depth", str(files["normal"])])
     assert res.exit_code == 2 and "no 'depth' layer" in res.output
+
+
+def _full_exr(tmp_path, buffers, name="in.exr"):
+    write_exr(str(tmp_path / name), buffers, {"item": 100, "half": "full", "spp": 4})
+    return str(tmp_path / name)
+
+
+def _one_line_error(res, code: int, *needles: str) -> None:
+    assert res.exit_code == code, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
+    assert all(n in lines[0] for n in needles), res.output
+
+
+class _Payload:
+    pass
+
+
+def test_malformed_checkpoints_are_refused_in_one_line(trained, held_out, tmp_path):
+    full = _full_exr(tmp_path, held_out[0].buffers(4))
+    ckpt = torch.load(trained, weights_only=True)
+    raw = open(trained, "rb").read()
+    cases = {"truncated.pt": raw[: len(raw) // 2], "random.pt": np.random.default_rng(0).bytes(4096)}
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+    torch.save([1, 2, 3], tmp_path / "list.pt")
+    torch.save({"payload": _Payload()}, tmp_path / "pickle.pt")
+    torch.save({k: v for k, v in ckpt.items() if k != "state_dict"}, tmp_path / "nostate.pt")
+    nan = {**ckpt, "state_dict": {k: v.clone() for k, v in ckpt["state_dict"].items()}}
+    next(v for v in nan["state_dict"].values() if v.is_floating_point())[0] = float("nan")
+    torch.save(nan, tmp_path / "nan.pt")
+    expect = {"truncated.pt": "not a checkpoint this code can read", "random.pt": "not a checkpoint",
+              "list.pt": "holds a list", "pickle.pt": "not a checkpoint", "nostate.pt": "state_dict",
+              "nan.pt": "1 weights are NaN or infinite"}
+    for name, message in expect.items():
+        res = runner.invoke(app, ["denoise", "--model", str(tmp_path / name), "--color", full,
+                                  "--out", str(tmp_path / "out.exr")])
+        _one_line_error(res, 2, "--model", message)
+    assert not (tmp_path / "out.exr").exists()
+
+
+def test_malformed_exrs_are_refused_in_one_line(trained, tmp_path):
+    from tests.export.malformed import huge_window, truncated
+
+    (tmp_path / "text.exr").write_text("no image here")
+    cut = truncated(tmp_path / "cut.exr", {"color": np.ones((64, 64, 3), np.float32)})
+    cases = {huge_window(tmp_path / "huge.exr"): "data window", tmp_path / "text.exr": "not an OpenEXR file",
+             cut: "cut.exr"}
+    for path, message in cases.items():
+        res = runner.invoke(app, ["denoise", "--model", trained, "--color", str(path), "--out", str(tmp_path / "o")])
+        assert res.exit_code == 2 and "--color: cannot read" in res.output and message in res.output, res.output
+
+
+def test_non_finite_inputs_and_outputs_exit_non_zero_with_the_count(trained, held_out, tmp_path):
+    buffers = {k: v.copy() for k, v in held_out[0].buffers(4).items()}
+    h, w = buffers["color"].shape[:2]
+    buffers["color"][:2, :10] = np.nan  # 20 of 1280 pixels: 1.6%
+    buffers["normal_var"][5, 5] = np.inf
+    full = _full_exr(tmp_path, buffers)
+    args = ["denoise", "--model", trained, "--color", full, "--out", str(tmp_path / "out.exr")]
+    _one_line_error(runner.invoke(app, args), 2, f"21 of {h * w} input pixels", "--max-nonfinite 0.01")
+    res = runner.invoke(app, [*args, "--max-nonfinite", "0.05"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout.strip().splitlines()[-1])["nonfinite_input_pixels"] == 21
+    assert np.isfinite(read_exr(str(tmp_path / "out.exr"))["color"]).all()
+
+    ckpt = torch.load(trained, weights_only=True)
+    ckpt["state_dict"] = {k: v * 1e30 if v.is_floating_point() and v.ndim == 4 else v
+                          for k, v in ckpt["state_dict"].items()}  # finite weights, overflowing activations
+    torch.save(ckpt, tmp_path / "wild.pt")
+    (tmp_path / "out.exr").unlink()
+    res = runner.invoke(app, ["denoise", "--model", str(tmp_path / "wild.pt"), "--color", _full_exr(
+        tmp_path, held_out[0].buffers(4), "clean.exr"), "--out", str(tmp_path / "out.exr")])
+    _one_line_error(res, 3, f"of {h * w} pixels with NaN or infinite values", "nothing written")
+    assert not (tmp_path / "out.exr").exists()
