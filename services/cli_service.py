@@ -11,7 +11,16 @@ import typer
 from rich.table import Table
 
 from services.console import err, fail, load_run_config, load_spec
-from services.deployments import DEFAULT_DEPLOYMENT, DEPLOYMENTS, NIGHTLY_CRON, POOLS, TRAINING_CRON
+from services.deployments import (
+    DEFAULT_DEPLOYMENT,
+    DEPLOYMENTS,
+    HEARTBEAT_S,
+    NIGHTLY_CRON,
+    POOLS,
+    RESUBMISSIONS,
+    TRAINING_CRON,
+    ZOMBIE_AFTER_S,
+)
 
 NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`) and "
              "`export PREFECT_API_URL=http://HOST:4200/api`")
@@ -46,53 +55,81 @@ def serve(
                                        "parameter form and feeds the schedules (without it the "
                                        "schedules are registered inactive)"),
     pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
-    work: bool = typer.Option(True, "--work/--no-work", help="run workers after registering (else exit)"),
-    register: bool = typer.Option(True, "--register/--no-register", help="register deployments, pools and "
-                                  "the gpu limit first (idempotent)"),
+    work: bool = typer.Option(True, "--work/--no-work", help="run workers after registering (else exit, or "
+                              "only serve --http-port)"),
+    register: bool = typer.Option(True, "--register/--no-register", help="register deployments, pools, "
+                                  "the gpu limit and the automations first (idempotent)"),
     render_pool: str = typer.Option("cpu", "--render-pool", help="pool of the rendering deployments: cpu, or "
                                     "gpu to render with cuda_ad_rgb on GPU workers"),
     nightly_cron: str = typer.Option(NIGHTLY_CRON, "--nightly-cron", help="cron (UTC) of nightly-evaluation"),
     training_cron: str = typer.Option(TRAINING_CRON, "--training-cron", help="cron (UTC) of scheduled-training"),
     gpu_slots: int | None = typer.Option(None, "--gpu-slots", min=1, help="size of the gpu concurrency limit "
                                          "when it is created (default: GPUs here, at least 1)"),
+    resubmissions: int = typer.Option(RESUBMISSIONS, "--resubmissions", min=0, help="times a crashed "
+                                      "generate-dataset / render-references run is put back in the queue "
+                                      "(it resumes from its store); 0: never"),
+    zombie_after: float = typer.Option(ZOMBIE_AFTER_S, "--zombie-after", min=2 * HEARTBEAT_S,
+                                       help=f"seconds without a heartbeat (sent every {HEARTBEAT_S} s) after "
+                                       "which a flow run is marked Crashed (its worker died)"),
     limit: int | None = typer.Option(None, "--limit", min=1, help="most flow runs at once per pool here"),
+    grace_period: float = typer.Option(0.0, "--grace-period", min=0, help="on SIGTERM / Ctrl-C: seconds "
+                                       "in-flight flow runs may still finish before they are stopped and "
+                                       "marked Crashed (a second signal stops them at once)"),
+    scene_root: list[Path] = typer.Option([], "--scene-root", help="directory whose scene files submitted "
+                                          "specs may name (repeat); built-in scenes are always allowed, "
+                                          "nothing else is"),
+    http_port: int | None = typer.Option(None, "--http-port", min=1, max=65535, help="serve /health and the "
+                                         "reports under --workdir (/files/...) on this port; artifacts link "
+                                         "to them"),
+    public_url: str | None = typer.Option(None, "--public-url", help="--http-port's server as the UI's user "
+                                          "reaches it (default http://localhost:PORT)"),
     workdir: Path = typer.Option(Path("."), "--workdir", help="directory flow runs start in: relative "
                                  "work_dir values resolve against it"),
 ) -> None:
     """Register the deployments on the Prefect server and run workers for them.
 
     Deployments: generate-dataset, render-references, extract-patches, train, scheduled-training,
-    evaluate, nightly-evaluation, denoise-store, full-pipeline, on the server at PREFECT_API_URL; then process workers
-    for the chosen pools run their flow runs until Ctrl-C / SIGTERM. Scale out with
+    evaluate, nightly-evaluation, denoise-store, full-pipeline, on the server at PREFECT_API_URL, plus
+    automations that resubmit crashed dataset runs and crash runs whose worker died; then process
+    workers for the chosen pools run their flow runs until SIGTERM / Ctrl-C, which stops taking
+    work, waits --grace-period and marks what is still running Crashed. Scale out with
     `mcdp serve --no-register --pool gpu` (or cpu) on more machines."""
     pools = _pools(pool)
     if render_pool not in POOLS:
         fail(f"--render-pool: {render_pool!r} is not a pool; use {' or '.join(POOLS)}")
+    for root in scene_root:
+        if not root.is_dir():
+            fail(f"--scene-root: {root} is not a directory")
     defaults = load_run_config(config, "mcdp serve") if config is not None else None
     url = _api(quiet_logs=False)
     from services import infra
+    from services.serve import polling, serve_http, until_signal
     from services.serve import register as register_all
-    from services.serve import stop_on_sigterm
     from services.serve import work as work_pools
 
     say = lambda line: err.print(line, highlight=False)  # noqa: E731
     names: list[str] = []
     if register:
-        names = asyncio.run(register_all(defaults, render_pool=render_pool, nightly_cron=nightly_cron,
-                                         training_cron=training_cron, working_dir=str(workdir.resolve()),
-                                         gpu_slots=gpu_slots or max(infra.visible_gpus(), 1), say=say))
+        names = asyncio.run(register_all(
+            defaults, render_pool=render_pool, nightly_cron=nightly_cron, training_cron=training_cron,
+            working_dir=str(workdir.resolve()), gpu_slots=gpu_slots or max(infra.visible_gpus(), 1),
+            resubmissions=resubmissions, zombie_after_s=zombie_after, say=say))
         say(f"[green]registered[/] {len(names)} deployments on {url}")
         if defaults is None:
             say("[yellow]note[/]: no --config, so the nightly-evaluation and scheduled-training "
                 "schedules are inactive")
-    print(json.dumps({"api": url, "deployments": names, "pools": pools if work else []}), flush=True)
-    if not work:
-        return
-    stop_on_sigterm()
-    try:
-        asyncio.run(work_pools(pools, limit, say))
-    except KeyboardInterrupt:
-        say("stopped")
+    workers: list = []
+    if http_port is not None:
+        serve_http(http_port, workdir, public_url, lambda: polling(workers))
+        say(f"serving /health and the reports under {workdir.resolve()} on port {http_port}")
+    print(json.dumps({"api": url, "deployments": names, "pools": pools if work else [],
+                      "http_port": http_port}), flush=True)
+    if work:
+        stopped = asyncio.run(work_pools(pools, limit, grace_period, [r.resolve() for r in scene_root], say,
+                                         started=workers.extend))
+        say(f"stopped; {len(stopped)} flow run(s) marked Crashed" if stopped else "stopped")
+    elif http_port is not None:
+        asyncio.run(until_signal())
 
 
 def submit(

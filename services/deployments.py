@@ -13,6 +13,12 @@ POOLS: dict[str, str] = {"cpu": "mcdp-cpu", "gpu": "mcdp-gpu"}
 NIGHTLY_CRON = "0 2 * * *"
 TRAINING_CRON = "0 0 * * *"
 DEFAULT_DEPLOYMENT = "full-pipeline"
+#: Heartbeat interval of every flow-run process a worker starts (Prefect's minimum).
+HEARTBEAT_S = 30
+#: A flow run is marked Crashed after this long without a heartbeat (its worker died).
+ZOMBIE_AFTER_S = 90
+#: Times a crashed run of a resumable deployment is put back in the queue.
+RESUBMISSIONS = 3
 
 
 @dataclass(frozen=True)
@@ -22,6 +28,7 @@ class DeploymentSpec:
     pool: Pool | Literal["render"]  #: "render": the pool chosen for rendering (`--render-pool`)
     description: str
     schedule: Literal["nightly", "training"] | None = None  #: which cron option schedules it
+    resumable: bool = False  #: a re-run continues where a crashed one stopped: resubmitted after a crash
 
     def flow(self):
         """The Prefect flow object (imports the flow module)."""
@@ -40,9 +47,9 @@ class DeploymentSpec:
 
 DEPLOYMENTS: dict[str, DeploymentSpec] = {d.name: d for d in (
     DeploymentSpec("generate-dataset", "pipeline.flows.dataset:generate_dataset", "render",
-                   "Render every missing item of the run's dataset store (resumes)."),
+                   "Render every missing item of the run's dataset store (resumes).", resumable=True),
     DeploymentSpec("render-references", "pipeline.flows.references:render_references", "render",
-                   "Render the store's reference images (with their items)."),
+                   "Render the store's reference images (with their items).", resumable=True),
     DeploymentSpec("extract-patches", "pipeline.flows.patches:extract_patches", "cpu",
                    "Augmented training patches from the store's training items."),
     DeploymentSpec("train", "pipeline.flows.training:train_model", "gpu",
@@ -76,8 +83,8 @@ def pool_of(spec: DeploymentSpec, render_pool: Pool) -> str:
 
 
 async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightly_cron: str = NIGHTLY_CRON,
-                training_cron: str = TRAINING_CRON, working_dir: str) -> list[Any]:
-    """RunnerDeployments for every entry of ``DEPLOYMENTS``: module entrypoints (the project
+                training_cron: str = TRAINING_CRON, working_dir: str) -> list[tuple[DeploymentSpec, Any]]:
+    """(spec, RunnerDeployment) for every entry of ``DEPLOYMENTS``: module entrypoints (the project
     is installed where workers run), typed parameter forms whose ``config`` (where the flow has
     one) defaults to ``defaults``, parameter schemas enforced by the server, flow runs started
     in ``working_dir``. Without ``defaults`` the schedules are created inactive."""
@@ -94,9 +101,9 @@ async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightl
         params = {"config": defaults.model_dump(mode="json")} if defaults is not None and takes_config else {}
         schedule = (Cron(crons[spec.schedule], timezone="UTC", active=defaults is not None, slug=spec.schedule)
                     if spec.schedule else None)
-        out.append(await flow.ato_deployment(
+        out.append((spec, await flow.ato_deployment(
             name=spec.name, description=spec.description, parameters=params,
             schedules=[schedule] if schedule else None, tags=["mcdp"],
             work_pool_name=pool_of(spec, render_pool), job_variables={"working_dir": working_dir},
-            entrypoint_type=EntrypointType.MODULE_PATH, enforce_parameter_schema=True))
+            entrypoint_type=EntrypointType.MODULE_PATH, enforce_parameter_schema=True)))
     return out

@@ -70,20 +70,25 @@ async def snapshot(client: PrefectClient, run_id: UUID, flow_names: dict[UUID, s
         if run.flow_id not in flow_names:
             flow_names[run.flow_id] = (await client.read_flow(run.flow_id)).name
         nodes.append(RunNode(run, flow_names[run.flow_id], depth))
-        children = await client.read_flow_runs(flow_run_filter=FlowRunFilter(
-            parent_flow_run_id=FlowRunFilterParentFlowRunId(any_=[run.id])))
-        for child in sorted(children, key=lambda r: r.created):
+        for child in await child_runs(client, run.id):
             await visit(child, depth + 1)
 
     await visit(await client.read_flow_run(run_id), 0)
     by_id = {n.run.id: n for n in nodes}
-    for tr in await _task_runs(client, list(by_id)):
+    for tr in await task_runs_of(client, list(by_id)):
         if tr.flow_run_id in by_id and tr.state_type is not None:
             by_id[tr.flow_run_id].tasks[tr.state_type.value] += 1
     return nodes
 
 
-async def _task_runs(client: PrefectClient, flow_run_ids: list[UUID], page: int = 200) -> list:
+async def child_runs(client: PrefectClient, run_id: UUID) -> list[FlowRun]:
+    """The subflow runs of flow run ``run_id``, oldest first."""
+    children = await client.read_flow_runs(flow_run_filter=FlowRunFilter(
+        parent_flow_run_id=FlowRunFilterParentFlowRunId(any_=[run_id])))
+    return sorted(children, key=lambda r: r.created)
+
+
+async def task_runs_of(client: PrefectClient, flow_run_ids: list[UUID], page: int = 200) -> list:
     """Every task run of the given flow runs (the API returns at most ``page`` a call)."""
     out: list = []
     while True:

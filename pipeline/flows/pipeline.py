@@ -7,8 +7,9 @@ from typing import Literal
 from prefect import flow
 
 from pipeline.flows.dataset import generate_dataset
-from pipeline.flows.evaluation import evaluate_model
+from pipeline.flows.evaluation import evaluate_model, publish
 from pipeline.flows.patches import extract_patches
+from pipeline.flows.report_links import publish_link
 from pipeline.flows.training import train_model
 from schemas.run import RunConfig
 
@@ -20,7 +21,8 @@ STAGES: tuple[Stage, ...] = ("dataset", "patches", "train", "evaluate")
 def run_pipeline(config: RunConfig, until: Stage = "evaluate", workers: int | None = None) -> dict[str, str]:
     """The pipeline as subflows, up to and including ``until``; the dataset renders on
     ``workers`` local processes (default: one per core). Returns the output paths
-    {store, patches, model, report_html, report_json} of the stages run."""
+    {store, patches, model, report_html, report_json} of the stages run. The evaluation's
+    artifacts (headline, results, report link) are published on this run too."""
     last = STAGES.index(until)
     out = {"store": generate_dataset(config, workers=workers)}
     if last >= 1:
@@ -29,4 +31,6 @@ def run_pipeline(config: RunConfig, until: Stage = "evaluate", workers: int | No
         out["model"] = train_model(config, patch_store=out["patches"], store_path=out["store"])
     if last >= 3:
         out.update(evaluate_model(config, model_path=out["model"], store_path=out["store"]))
+        publish(out["report_json"], out["report_html"])
+        publish_link(out["report_html"])
     return out
