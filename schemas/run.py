@@ -9,7 +9,6 @@ from schemas.base import StrictModel
 from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
-
 Split = Literal["train", "validation", "test"]
 #: The splits, in the order a space's items are numbered: ``train`` items make patches,
 #: ``validation`` items drive early stopping, the best checkpoint and model-size selection,
@@ -73,7 +72,7 @@ class PatchConfig(StrictModel):
     and edges), each then augmented (colour/normal permutation, mirroring, optional rotation)."""
 
     size: int = Field(32, ge=8, le=512, description="patch side in pixels")
-    per_item: int = Field(32, ge=1, description="patches per training item and ladder rung")
+    per_item: int = Field(32, ge=1, le=4096, description="patches per training item and ladder rung")
     seed: int = Field(0, ge=0)
     uniform_fraction: float = Field(0.25, ge=0, le=1,
                                     description="share of patches placed uniformly (1: no importance sampling)")
@@ -107,12 +106,12 @@ class TrainingConfig(StrictModel):
     multiscale: Literal["sequential", "parallel"] = "sequential"
     loss: Loss = "mape"
     finetune_loss: Loss | None = Field(None, description="loss of a fine-tuning phase after pre-training")
-    finetune_steps: int = Field(0, ge=0, description="steps of the fine-tuning phase (after ``steps``)")
+    finetune_steps: int = Field(0, ge=0, le=10**7, description="steps of the fine-tuning phase (after ``steps``)")
     finetune_lr_scale: float = Field(0.1, gt=0, le=1, description="fine-tuning learning rate / learning_rate")
-    steps: int = Field(400, ge=1, description="pre-training steps")
+    steps: int = Field(400, ge=1, le=10**7, description="pre-training steps")
     time_budget_s: float | None = Field(None, gt=0, description="stop after this many seconds")
-    batch_size: int = Field(16, ge=1)
-    learning_rate: float = Field(1e-3, gt=0)
+    batch_size: int = Field(16, ge=1, le=4096)
+    learning_rate: float = Field(1e-3, gt=0, le=1, description="Adam's step size (above 1 it diverges)")
     lr_schedule: Literal["cosine", "step"] = Field(
         "cosine", description="per phase: cosine to 0 over its progress, or x lr_decay every lr_decay_steps")
     lr_decay: float = Field(0.5, gt=0, le=1)
@@ -222,7 +221,8 @@ class EvaluationConfig(StrictModel):
 
 class RunConfig(StrictModel):
     kind: Literal["run_config"] = "run_config"
-    name: str = Field("run", pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field("run", pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$", max_length=100,
+                      description="a directory name under work_dir: letters, digits, _ . -, not starting with a dot")
     work_dir: str = Field("runs", description="outputs go to WORK_DIR/NAME/")
     dataset: DatasetConfig
     patches: PatchConfig = PatchConfig()

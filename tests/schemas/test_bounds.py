@@ -42,7 +42,8 @@ def test_non_finite_space_values_exit_2_naming_the_field(tmp_path, patch, field)
 
 @pytest.mark.parametrize("key, value", [("learning_rate", ".inf"), ("time_budget_s", ".nan")])
 def test_non_finite_training_values_exit_2(tmp_path, key, value):
-    text = re.sub(rf"(?m)^  {key}: .*$", f"  {key}: {value}", (REPO / "configs" / "quickstart.yaml").read_text())
+    text = re.sub(rf"(?m)^  {key}: .*\n", "", (REPO / "configs" / "quickstart.yaml").read_text())
+    text = text.replace("training:\n", f"training:\n  {key}: {value}\n", 1)
     text = text.replace("perturbations/", str(REPO / "configs" / "perturbations") + "/")
     res = _validate(tmp_path, text)
     assert res.exit_code == 2, res.output
@@ -83,3 +84,11 @@ def test_messages_with_markup_characters_are_printed_as_they_are(tmp_path):
     assert res.exit_code == 0 and "[red]odd[/]/spec.yaml is a valid" in res.output, res.output
     res = _validate(tmp_path, _space_yaml(kind={"nested": "[/]"}))
     assert res.exit_code == 2 and "kind: must be one of" in res.output
+
+
+@pytest.mark.parametrize("name", ["..", ".", ".hidden", "a/b", ""])
+def test_run_names_are_safe_directory_names(tmp_path, name):
+    doc = {"kind": "run_config", "name": name, "work_dir": str(tmp_path / "work"), "dataset": {"space": SPACE}}
+    res = _validate(tmp_path, json.dumps(doc), "run.json")
+    assert res.exit_code == 2 and "name: String should match pattern" in res.output, res.output
+    assert not (tmp_path / "work").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["run.json"]
