@@ -45,8 +45,10 @@ class Dependency:
 @dataclass
 class LayerTree:
     """What the walk found: the layers opened (kept alive so that in-memory edits survive until
-    the stage is opened), MaterialX documents and missing layers."""
+    the stage is opened; ``root`` is the scene file's, symlinks resolved: the stage must be
+    opened through it), MaterialX documents and missing layers."""
 
+    root: str
     layers: dict[str, Sdf.Layer] = field(default_factory=dict)
     mtlx: list[Dependency] = field(default_factory=list)
     missing: list[Dependency] = field(default_factory=list)
@@ -69,8 +71,8 @@ def walk_layer_tree(path: Path, root: Path) -> LayerTree:
     """Walk the composition dependencies of the layer at ``path`` before the stage is opened, so
     that no layer outside ``root`` is ever read; collect MaterialX documents and missing layers
     instead of opening them."""
-    tree = LayerTree()
-    pending = [str(check_inside(path, root, "scene"))]
+    tree = LayerTree(str(check_inside(path, root, "scene")))
+    pending = [tree.root]
     while pending:
         current = pending.pop()
         if current in tree.layers:

@@ -396,12 +396,15 @@ class _Converter:
             by_name.setdefault(self.preferred[slot_id], []).append(slot_id)
         out: dict[str, str] = {}
         for name, ids in by_name.items():
-            distinct = {(self.materials[i], self.slot_uv[i]) for i in ids}
+            first: dict[tuple, str] = {}  # content -> the first (sorted) id with it
             for slot_id in ids:
-                out[slot_id] = name if len(distinct) == 1 else _key(slot_id)
-            if len(distinct) > 1:
-                self.warnings.append(f"{len(ids)} different materials are named {name!r}; their slots are "
-                                     f"named by prim path: {sorted(out[i] for i in ids)}")
+                first.setdefault((self.materials[slot_id], self.slot_uv[slot_id]), slot_id)
+            for slot_id in ids:
+                rep = first[(self.materials[slot_id], self.slot_uv[slot_id])]
+                out[slot_id] = name if len(first) == 1 else _key(rep)
+            if len(first) > 1:
+                self.warnings.append(f"{len(first)} different materials are named {name!r}; their slots are "
+                                     f"named by prim path: {sorted(set(out[i] for i in ids))}")
         taken = set(self.shapes) | set(self.groups) | set(self.emitters) | _RESERVED
         return {i: (n if n not in taken else f"{n}_material") for i, n in out.items()}
 

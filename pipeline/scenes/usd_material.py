@@ -151,7 +151,8 @@ def _ignored_inputs(graph: ShadingGraph, shader: UsdShade.Shader, node_id: str, 
         except (TypeError, ValueError):
             same = str(value) == default
         if not same:
-            graph.warn(f"MaterialX input {name} = {value} ignored by the principled approximation")
+            text = ", ".join(f"{v:.4g}" for v in np.ravel(value)) if not isinstance(value, str) else value
+            graph.warn(f"MaterialX input {name} = {text} ignored by the principled approximation")
 
 
 def _materialx(graph: ShadingGraph, shader: UsdShade.Shader, node_id: str) -> SlotMaterial:

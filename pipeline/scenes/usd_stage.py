@@ -99,7 +99,7 @@ def open_stage(path: Path, root: Path, options: StageOptions | None = None) -> O
     tree = walk_layer_tree(path, root)
     unreadable = _point_at_mtlx_layers(tree)
     try:
-        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+        stage = Usd.Stage.Open(tree.layers[tree.root], Usd.Stage.LoadAll)
     except Exception as exc:  # pxr raises Tf.ErrorException with the parser's message
         raise SceneError(f"cannot open USD stage {path}: {exc}") from exc
     if stage is None:

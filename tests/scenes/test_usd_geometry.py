@@ -142,8 +142,8 @@ def test_point_instancer_makes_shape_groups_and_instances():
 def test_point_instancer_renders(scene_cache):
     import mitsuba as mi
 
-    from pipeline.scenes.mitsuba import build_scene
     from pipeline.scenes.loading import with_default_sky
+    from pipeline.scenes.mitsuba import build_scene
 
     conv = with_default_sky(convert_stage(point_instancer_stage(3)))
     scene = build_scene(conv, 16, 16, {"type": "path", "max_depth": 3})

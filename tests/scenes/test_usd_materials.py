@@ -140,3 +140,70 @@ def test_materialx_is_approximated_and_unknown_shaders_fall_back(tmp_path):
     np.testing.assert_allclose(np.sort(fallback.colors[:, 0]), [0, 0, 1, 1])
     assert conv.scene_dict["displayColor"].base_color.fallback == pytest.approx((0.5, 0.0, 0.5))
     assert "found SomeStudioShader" in "\n".join(conv.warnings)
+
+
+def _reader(stage, name: str, varname: str, kind: str = "float3"):
+    reader = UsdShade.Shader.Define(stage, f"/World/Looks/{name}/Reader")
+    reader.CreateIdAttr(f"UsdPrimvarReader_{kind}")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set(varname)
+    return reader.CreateOutput("result", Sdf.ValueTypeNames.Float3)
+
+
+def test_primvar_reader_colours_render_per_vertex(tmp_path):
+    def factory(stage):
+        material = add_material(stage, "painted")
+        surface = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/painted/Surface"))
+        surface.GetInput("diffuseColor").ConnectToSource(_reader(stage, "painted", "tint"))
+        return material
+
+    stage = quad_scene(tmp_path, factory)
+    tint = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/World/Quad")).CreatePrimvar(
+        "tint", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.vertex)
+    tint.Set([Gf.Vec3f(0.8, 0.1, 0.1), Gf.Vec3f(0.8, 0.1, 0.1), Gf.Vec3f(0.1, 0.1, 0.8), Gf.Vec3f(0.1, 0.1, 0.8)])
+    conv = convert_stage(stage)
+    assert conv.scene_dict["painted"].base_color.name == "tint"
+    img = np.array(mi.render(build_scene(conv, 8, 8, ALBEDO), spp=4))[..., -3:]
+    assert img[7, 4, 0] > 0.6 > img[7, 4, 2] and img[0, 4, 2] > 0.6 > img[0, 4, 0]  # bottom red, top blue
+
+
+def test_alpha_cutout_shows_what_is_behind(tmp_path):
+    rgba = np.zeros((16, 16, 4), np.uint8)
+    rgba[:, 8:, 3] = 255  # left half transparent
+    Image.fromarray(rgba, "RGBA").save(tmp_path / "leaf.png")
+
+    def factory(stage):
+        material = textured_material(stage, "leaf", str(tmp_path / "leaf.png"), "raw", "opacity", "a")
+        surface = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/leaf/Surface"))
+        surface.GetInput("diffuseColor").Set(Gf.Vec3f(0.0, 0.0, 0.0))
+        surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(0.5)
+        return material
+
+    conv = convert_stage(quad_scene(tmp_path, factory))
+    leaf = conv.scene_dict["leaf"]
+    assert leaf.masked() and leaf.opacity.channels == "a" and leaf.spec_trans == 0.0
+    img = np.array(mi.render(build_scene(conv, 8, 8, {"type": "path", "max_depth": 4}), spp=16))[..., :3]
+    assert img[:, :3].mean() > 0.9 and img[:, 5:].mean() < 0.05  # the sky through the hole; a black leaf
+
+
+def test_emissive_texture_glows_and_constant_opacity_is_glass(tmp_path):
+    glow = np.zeros((16, 16, 3))
+    glow[:, :8] = 1.0  # left half emits
+    file = write_srgb(tmp_path / "glow.png", glow)
+
+    def factory(stage):
+        material = textured_material(stage, "sign", file, "raw", "emissiveColor")
+        surface = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/sign/Surface"))
+        surface.GetInput("diffuseColor").Set(Gf.Vec3f(0.0, 0.0, 0.0))
+        return material
+
+    stage = quad_scene(tmp_path, factory)
+    stage.RemovePrim("/World/Sky")
+    pane = add_material(stage, "pane")
+    UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/pane/Surface")).CreateInput(
+        "opacity", Sdf.ValueTypeNames.Float).Set(0.2)
+    bind(st_quad(stage, "/World/Pane", half=0.01, z=-1.0), pane)
+    conv = convert_stage(stage)
+    assert isinstance(conv.scene_dict["sign"].emission, TextureRef) and conv.has_lights()
+    assert conv.scene_dict["pane"].spec_trans == pytest.approx(0.8) and not conv.scene_dict["pane"].masked()
+    img = np.array(mi.render(build_scene(conv, 8, 8, {"type": "path", "max_depth": 2}), spp=4))[..., :3]
+    assert img[:, :3].mean() > 0.9 and img[:, 5:].max() < 0.01

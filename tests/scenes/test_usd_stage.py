@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pxr import Gf, UsdGeom
+from pxr import Gf, UsdGeom, UsdShade
 
 from pipeline.scenes import SceneError, load_scene
 from pipeline.scenes.converted import MeshData
@@ -121,3 +121,52 @@ def test_unopenable_stage_is_a_scene_error(tmp_path):
     bad.write_text("#usda 1.0\ndef Xform \"World\" {\n")
     with pytest.raises(SceneError, match="cannot open USD stage"):
         load_scene(str(bad))
+
+
+def test_slot_names_are_stable_across_referenced_copies(tmp_path):
+    piece = new_stage(path=str(tmp_path / "pawn.usda"))
+    bind(unit_quad(piece, "/World/Body"), add_material(piece, "White", (0.9, 0.9, 0.9)))
+    piece.SetDefaultPrim(piece.GetPrimAtPath("/World"))
+    piece.Save()
+    board = new_stage(path=str(tmp_path / "board.usda"))
+    for i in range(3):
+        board.DefinePrim(f"/World/Pawn{i}").GetReferences().AddReference("./pawn.usda")
+    UsdGeom.Xform.Define(board, "/World/Odd")
+    odd = UsdShade.Material.Define(board, "/World/Odd/White")
+    shader = UsdShade.Shader.Define(board, "/World/Odd/White/Surface")
+    shader.CreateIdAttr("UsdPreviewSurface")
+    odd.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+    bind(unit_quad(board, "/World/Odd/Plate", z=2.0), odd)
+    board.Save()
+    conv = load_scene(str(tmp_path / "board.usda"))
+    # three copies of one material are one slot; a different material of the same name is named by path
+    assert sorted(conv.slots) == ["World_Odd_White", "World_Pawn0_Looks_White"]
+    assert any("2 different materials are named 'White'" in w for w in conv.warnings)
+    plain = new_stage(path=str(tmp_path / "plain.usda"))
+    for i in range(3):
+        plain.DefinePrim(f"/World/Pawn{i}").GetReferences().AddReference("./pawn.usda")
+    plain.Save()
+    assert load_scene(str(tmp_path / "plain.usda")).slots == ["White"]
+
+
+@pytest.mark.parametrize("what", ["transform", "points", "normals"])
+def test_non_finite_values_name_the_prim(what):
+    stage = new_stage()
+    quad = unit_quad(stage, "/World/Bad")
+    if what == "transform":
+        quad.AddTranslateOp().Set(Gf.Vec3d(float("nan"), 0, 0))
+    elif what == "points":
+        quad.GetPointsAttr().Set([Gf.Vec3f(0, 0, 0), Gf.Vec3f(1, 0, 0), Gf.Vec3f(1, float("inf"), 0),
+                                  Gf.Vec3f(0, 1, 0)])
+    else:
+        quad.CreateNormalsAttr([Gf.Vec3f(0, 0, float("nan"))] * 4)
+    with pytest.raises(SceneError, match=rf"/World/Bad: .*non-finite {what}"):
+        convert_stage(stage)
+
+
+def test_invalid_up_axis_is_an_error():
+    stage = new_stage()
+    unit_quad(stage, "/World/Quad")
+    stage.SetMetadata("upAxis", "X")
+    with pytest.raises(SceneError, match=r"upAxis 'X' is not valid .*\"Y\" or \"Z\""):
+        convert_stage(stage)
