@@ -6,7 +6,8 @@ import sys
 
 from pipeline.dataset import build_dataset
 from pipeline.paths import RunPaths
-from schemas.io import load
+from pipeline.store import StoreError
+from schemas.io import SpecError, load
 from schemas.run import RunConfig
 
 
@@ -14,8 +15,12 @@ def main(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0 if argv else 2
-    cfg = load(argv[0], RunConfig)
-    print(build_dataset(argv[1] if len(argv) > 1 else RunPaths.of(cfg).store, cfg.dataset))
+    try:
+        cfg = load(argv[0], RunConfig)
+        print(build_dataset(argv[1] if len(argv) > 1 else RunPaths.of(cfg).store, cfg.dataset))
+    except (SpecError, StoreError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -151,7 +151,12 @@ class DatasetStore:
                 f"(fingerprint {root_attrs.get('fingerprint')} != {attrs['fingerprint']}); "
                 "use another path or delete it")
         store = cls(path)
-        if loc.group_attrs("items") is None:
+        try:
+            items_found = loc.group_attrs("items") is not None
+        except MetadataError:  # items/zarr.json of a store proven ours: rewritten
+            loc.remove("items/zarr.json")
+            items_found = False
+        if not items_found:
             store._root.require_group("items")  # writes items/zarr.json only; its items stay
         return store
 
@@ -225,17 +230,16 @@ class DatasetStore:
 
     def store_problems(self) -> list[str]:
         """Faults of the store outside its items (a re-run of the dataset repairs them)."""
-        problems = []
         try:
-            items_meta = self._loc.group_attrs("items")
+            if self._loc.group_attrs("items") is None:
+                return ["items/zarr.json is missing (plain zarr sees no items)"]
         except MetadataError as exc:
-            items_meta, problems = {}, [f"items/zarr.json unreadable ({exc})"]
-        if items_meta is None:
-            problems.append("items/zarr.json is missing (plain zarr sees no items)")
-        stray = [n for n in self._loc.entries("items") or [] if n != "zarr.json" and not _ITEM_NAME.fullmatch(n)]
-        if stray:
-            problems.append(f"entries under items/ that are not items (ignored): {_listing(stray)}")
-        return problems
+            return [f"items/zarr.json is unreadable ({exc})"]
+        return []
+
+    def stray_entries(self) -> list[str]:
+        """Names under ``items/`` that are not items: ignored, and never deleted (not ours)."""
+        return [n for n in self._loc.entries("items") or [] if n != "zarr.json" and not _ITEM_NAME.fullmatch(n)]
 
     def write_item(self, index: int, halves: dict[str, dict[str, np.ndarray] | np.ndarray],
                    reference: np.ndarray | None, attrs: dict[str, Any]) -> None:

@@ -90,3 +90,17 @@ def test_reopening_with_another_fingerprint_keeps_the_store(tmp_path):
         DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "b"})
     assert _tree(tmp_path / "d.zarr") == before
     shutil.rmtree(tmp_path / "d.zarr")
+
+
+def test_a_dataset_build_into_a_directory_that_is_not_a_store_exits_2_and_touches_nothing(tiny_run_config,
+                                                                                           tmp_path, capsys):
+    from pipeline.dataset.__main__ import main as dataset_main
+
+    target = tmp_path / "notes"
+    target.mkdir()
+    (target / "keep.txt").write_text("mine")
+    config = tmp_path / "run.json"
+    config.write_text(tiny_run_config.model_dump_json())
+    assert dataset_main([str(config), str(target)]) == 2
+    assert "is not an mcdp dataset store" in capsys.readouterr().err
+    assert _tree(target) == {"keep.txt": b"mine"}

@@ -72,3 +72,35 @@ def test_corrupted_chunks_are_found_and_rerendered_bit_for_bit(tiny_run_config, 
     res = runner.invoke(app, ["inspect", "--verify", str(store)])
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout.strip().splitlines()[-1])["bad"] == {}
+
+
+@pytest.mark.pipeline_data
+def test_broken_metadata_marks_items_bad_and_a_rerun_repairs_the_store(tiny_run_config, tiny_store, tmp_path):
+    store = tmp_path / "dataset.zarr"
+    shutil.copytree(tiny_store, store)
+    config = tmp_path / "run.json"
+    config.write_text(tiny_run_config.model_dump_json())
+    (store / "items" / "000000" / "zarr.json").write_text("")
+    item1 = json.loads((store / "items" / "000001" / "zarr.json").read_text())
+    item1["attributes"]["nonfinite"] = "lots"
+    (store / "items" / "000001" / "zarr.json").write_text(json.dumps(item1))
+    shutil.rmtree(store / "items" / "000002" / "reference")
+    (store / "items" / "stray").mkdir()
+    (store / "items" / "stray" / "zarr.json").write_text(json.dumps({"zarr_format": 3, "node_type": "group"}))
+    (store / "items" / "zarr.json").unlink()
+    runner = CliRunner()
+    res = runner.invoke(app, ["inspect", "--items", "--verify", str(store)])
+    assert res.exit_code == 1, res.output
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert sorted(out["bad"]) == ["0", "1", "2"] and out["complete"] == 3  # 2's metadata is sound, its data not
+    assert "items/zarr.json is missing" in res.output and "ignored: stray" in res.output
+    assert "attribute nonfinite" in out["bad"]["1"] and "reference is missing" in out["bad"]["2"]
+
+    (store / "zarr.json").unlink()
+    res = runner.invoke(app, ["inspect", str(store)])
+    assert res.exit_code == 2 and "repairs it from them" in res.output, res.output
+    assert dataset_main([str(config), str(store)]) == 0
+    assert_same_items(str(store), tiny_store)
+    res = runner.invoke(app, ["inspect", "--verify", str(store)])
+    assert res.exit_code == 0, res.output
+    assert (store / "items" / "stray" / "zarr.json").is_file()  # not ours: left alone

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zarr
 
 from pipeline.store import PACKED_WIDTH, DatasetStore, StoreError
 from pipeline.store.layout import INCOMPLETE
@@ -92,13 +93,16 @@ def test_stray_entries_and_missing_items_metadata_break_nothing(tmp_path):
     (items / "zarr.json").unlink()
     store = DatasetStore(str(tmp_path / "d.zarr"))
     assert store.item_indices() == [0, 1] and store.complete_items() == [0, 1]
-    problems = store.store_problems()
-    assert any("items/zarr.json is missing" in p for p in problems)
-    assert any("notes" in p and "17" in p for p in problems)
+    assert store.store_problems() == ["items/zarr.json is missing (plain zarr sees no items)"]
+    assert store.stray_entries() == ["17", "notes"]
     DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "f"})  # what a re-run does first
-    assert (items / "zarr.json").is_file()
-    assert DatasetStore(str(tmp_path / "d.zarr")).store_problems() == [problems[-1]]
-    assert DatasetStore(str(tmp_path / "d.zarr")).verify_item(1) is None
+    assert (items / "zarr.json").is_file() and (items / "notes" / "zarr.json").is_file()
+    (items / "zarr.json").write_text("{")
+    assert "unreadable" in DatasetStore(str(tmp_path / "d.zarr")).store_problems()[0]
+    DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "f"})
+    repaired = DatasetStore(str(tmp_path / "d.zarr"))
+    assert repaired.store_problems() == [] and repaired.verify_item(1) is None
+    assert zarr.open_group(str(tmp_path / "d.zarr"), path="items", mode="r").attrs is not None
 
 
 def test_an_item_of_another_store_is_not_trusted(tmp_path):
