@@ -153,7 +153,9 @@ def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)
     for i, reason in bad.items():
         say(f"item {i} fails verification:", "bold red", f"{reason} (a re-run of the dataset re-renders it)")
     for problem in problems:
-        say("store:", "bold red", problem)
+        say("store:", "bold red", f"{problem} (a re-run of the dataset repairs it)")
+    if verify and ds.stray_entries():
+        say("note:", "yellow", f"entries under items/ that are not items, ignored: {', '.join(ds.stray_entries())}")
     if verify:
         ok = not (bad or problems)
         say("verified:" if ok else "verification failed:", "green" if ok else "bold red",
