@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from services.console import err, fail, load_spec
+from services.console import err, fail, load_spec, print_table
 
 #: Threshold used when neither the option nor the config's ``render.reference`` sets one.
 DEFAULT_THRESHOLD = 1e-3
@@ -65,7 +65,7 @@ def register(app: typer.Typer) -> None:
             table.add_row(str(p.item), scene, p.split, p.kind, str(p.spp), f"{p.rel_mse:.2e}",
                           "yes" if p.converged else "NO", f"{p.samples / 1e6:.2f}", f"{p.seconds:.1f}",
                           f"{p.reference_share:.0%}", f"{p.probe_seconds:.1f}")
-        err.print(table)
+        print_table(table)
         reference_s = sum(p.seconds for p in plans)
         total_s = reference_s + sum(p.ladder_seconds for p in plans)
         share = reference_s / total_s if total_s > 0 else 0.0

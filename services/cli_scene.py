@@ -100,10 +100,12 @@ def preview(spec: Path = typer.Argument(..., help="perturbation space (YAML/JSON
     from pipeline.scenes import SceneError
     from schemas.io import SpecError, load
     from schemas.spec import PerturbationSpace
+    from services.console import print_table, show_progress
 
     try:
         space = load(spec, PerturbationSpace)
-        items = render_previews(space, count, width, spp)
+        with show_progress():
+            items = render_previews(space, count, width, spp)
     except (SpecError, SceneError) as exc:
         _fail(str(exc))
     _write_png(contact_sheet(items, columns), out)
@@ -113,7 +115,7 @@ def preview(spec: Path = typer.Argument(..., help="perturbation space (YAML/JSON
         r = item.record
         table.add_row(str(r.index), str(r.attempts),
                       ", ".join(f"{k}: {v}" for k, v in sorted(r.rejections.items())) or "-")
-    err.print(table)
+    print_table(table)
     err.print(f"[green]wrote[/] {out}: {totals['items']} items, {totals['attempts']} attempts, "
               f"rejections {totals['rejections'] or 'none'}")
     print(json.dumps({"out": str(out), **totals,

@@ -8,13 +8,13 @@ checkpoints). Adding a method is one adapter returning ``Method`` objects plus o
 """
 from __future__ import annotations
 
-import fnmatch
 from dataclasses import dataclass
 from functools import partial
 
 from pipeline.evaluate import methods as method_module
 from pipeline.evaluate.methods import NOISY, Method, nfor_method
 from pipeline.evaluate.models import device_name, kernel_split
+from pipeline.evaluate.names import NFOR, select_names
 from pipeline.evaluate.oidn import DEVICE as OIDN_DEVICE
 from pipeline.evaluate.oidn import oidn_methods
 from pipeline.evaluate.run import Split
@@ -42,7 +42,7 @@ def baseline_entries(device: str = "cpu") -> list[Entry]:
     entries = [Entry(m, MethodInfo(name=m.name, family="input" if m is NOISY else "baseline", device="cpu"))
                for m in [NOISY, *found]]
     return entries + [Entry(nfor_method(device=nfor_device),
-                            MethodInfo(name="nfor", family="baseline", device=device_name(resolve_device(device))))]
+                            MethodInfo(name=NFOR, family="baseline", device=device_name(resolve_device(device))))]
 
 
 def oidn_entries(threads: int = 0) -> list[Entry]:
@@ -63,31 +63,6 @@ def available(models: list[ModelSpec], device: str = "cpu", oidn_threads: int = 
     """Every method, in report order: input, baselines, OIDN (on ``oidn_threads`` CPU threads, 0:
     OIDN's choice), models (models and NFOR on ``device``)."""
     return [*baseline_entries(device), *oidn_entries(oidn_threads), *(model_entry(s, device) for s in models)]
-
-
-def registered_names(model_names: list[str]) -> list[str]:
-    """Every method name a selection can match, in report order, without loading a checkpoint:
-    the input, baselines, OIDN modes and the given model names."""
-    return [e.method.name for e in (*baseline_entries(), *oidn_entries())] + list(model_names)
-
-
-def select_names(names: list[str], patterns: list[str]) -> list[str]:
-    """The names selected by the last pattern matching them ('!glob' deselects), in ``names``
-    order. A selecting pattern that matches nothing is a ``ValueError`` naming it and every known
-    name."""
-    if len(set(names)) != len(names):
-        raise ValueError(f"method names must be unique, got {names}")
-    chosen: set[str] = set()
-    for p in patterns:
-        glob = p.removeprefix("!")
-        hits = set(fnmatch.filter(names, glob))
-        if p.startswith("!"):
-            chosen -= hits
-        elif hits:
-            chosen |= hits
-        else:
-            raise ValueError(f"method pattern {p!r} matches no method; known methods: {', '.join(names)}")
-    return [n for n in names if n in chosen]
 
 
 def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:

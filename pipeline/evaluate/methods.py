@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.evaluate import names
 from pipeline.nfor import NforParams, nfor
 from pipeline.nfor.baselines import gaussian_denoise, nlmeans_denoise
 from pipeline.store.item import Item
@@ -58,14 +59,14 @@ def _noisy(buffers: Buffers) -> np.ndarray:
 
 
 #: The undenoised Monte Carlo estimate.
-NOISY = Method("noisy", _noisy, timed=False)
+NOISY = Method(names.NOISY, _noisy, timed=False)
 #: Gaussian blur of the colour.
-GAUSSIAN = Method("gaussian", lambda b: gaussian_denoise(b["color"], GAUSSIAN_SIGMA))
+GAUSSIAN = Method(names.GAUSSIAN, lambda b: gaussian_denoise(b["color"], GAUSSIAN_SIGMA))
 #: Plain NL-means of the colour (Rousselle distance, 7x7 patches, 19x19 window, k = 0.5).
-NLMEANS = Method("nlmeans", lambda b: nlmeans_denoise(b["color"], b["color_var"]))
+NLMEANS = Method(names.NLMEANS, lambda b: nlmeans_denoise(b["color"], b["color_var"]))
 
 
-def nfor_method(params: NforParams | None = None, device: str | None = "cpu", name: str = "nfor") -> Method:
+def nfor_method(params: NforParams | None = None, device: str | None = "cpu", name: str = names.NFOR) -> Method:
     """NFOR from the item's half buffers (a ``halves`` method) on ``device`` (None: CUDA when
     available)."""
     def run(buffers: Buffers) -> np.ndarray:

@@ -22,9 +22,10 @@ import numpy as np
 import pyoidn
 
 from pipeline.evaluate.methods import Buffers, Method
+from pipeline.evaluate.names import OIDN_INPUTS as AUX_MODES
+from pipeline.evaluate.names import OIDN_QUALITIES as QUALITIES
+from pipeline.evaluate.names import oidn_name
 
-QUALITIES = ("fast", "balanced", "high")
-AUX_MODES = ("color", "aux", "clean")
 DEVICE = "cpu"
 
 _QUALITY_CODES = {"fast": pyoidn.OIDN_QUALITY_FAST, "balanced": pyoidn.OIDN_QUALITY_BALANCED,
@@ -95,5 +96,5 @@ def oidn_denoise(buffers: Buffers, quality: str, aux: str, threads: int = 0) -> 
 
 def oidn_methods(threads: int = 0) -> list[Method]:
     """Every quality x input set, named ``oidn-{quality}-{aux}``, on ``threads`` CPU threads."""
-    return [Method(f"oidn-{q}-{a}", partial(oidn_denoise, quality=q, aux=a, threads=threads))
+    return [Method(oidn_name(q, a), partial(oidn_denoise, quality=q, aux=a, threads=threads))
             for q in QUALITIES for a in AUX_MODES]

@@ -13,10 +13,12 @@ from pipeline.core import progress
 from pipeline.dataset import build_dataset
 from pipeline.evaluate.catalog import Entry, available, select
 from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.heldout import held_out_dataset, held_out_spaces, held_out_store_path
+from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
+from pipeline.evaluate.heldout_spaces import held_out_spaces
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
 from pipeline.evaluate.methods import method_inputs
+from pipeline.evaluate.names import RUN_MODEL_NAME
 from pipeline.evaluate.report import write_report
 from pipeline.evaluate.run import aggregate, evaluate, scene_of
 from pipeline.evaluate.selection import select_smallest
@@ -30,8 +32,6 @@ from pipeline.train.loop import train
 from schemas.report import EvaluationReport, ItemInfo, MetricSettings, StressCaseInfo, TimingSettings
 from schemas.run import EvaluationConfig, ModelSpec, TrainingConfig
 
-#: Default method name of the run's own model.
-RUN_MODEL_NAME = "kpcn"
 CACHE_DIR = "cache"
 SWEEP_DIR = "sweep"
 #: Phases of the ``evaluate`` progress events.
@@ -148,7 +148,7 @@ def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: Evaluatio
     held_out = None
     if cfg.held_out_spaces != []:
         store = DatasetStore(store_path)
-        dataset = held_out_dataset(store, held_out_spaces(cfg, store, base_dir), cfg.held_out_count)
+        dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store), base_dir), cfg.held_out_count)
         held_out = build_dataset(held_out_store_path(os.path.join(out_dir, CACHE_DIR), dataset), dataset)
     sweep = {}
     if cfg.model_sweep.enabled:

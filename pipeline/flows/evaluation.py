@@ -19,8 +19,9 @@ from prefect.artifacts import create_markdown_artifact, create_table_artifact
 from pipeline.catalog import newest_model
 from pipeline.core import progress
 from pipeline.dataset import PlannedItem, build_dataset, render_item
-from pipeline.evaluate import append_night
-from pipeline.evaluate.heldout import held_out_dataset, held_out_spaces, held_out_store_path
+from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
+from pipeline.evaluate.heldout_spaces import held_out_spaces
+from pipeline.evaluate.history import append_night
 from pipeline.evaluate.stage import SWEEP_DIR, evaluate_store
 from pipeline.evaluate.summary import headline_markdown
 from pipeline.evaluate.sweep import sweep_configs
@@ -86,7 +87,7 @@ def _held_out(store_path: str, cfg: EvaluationConfig, cache_dir: str) -> str | N
     if cfg.held_out_spaces == []:
         return None
     store = DatasetStore(store_path)
-    dataset = held_out_dataset(store, held_out_spaces(cfg, store), cfg.held_out_count)
+    dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store)), cfg.held_out_count)
     path = held_out_store_path(cache_dir, dataset)
     return build_dataset(path, dataset, _held_out_runner(is_cuda(str(store.attrs.get("variant", "")))))
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from pipeline.core import progress
 from pipeline.core.tonemap import to_srgb8
 from pipeline.render.pruning import sample_valid_perturbation
 from schemas.perturbation import Perturbation, PruningRecord
@@ -28,7 +29,8 @@ class PreviewItem:
 
 def render_previews(space: PerturbationSpace, count: int, width: int, spp: int) -> list[PreviewItem]:
     """Items 0..count-1 of ``space``: pruned, then rendered ``width`` pixels wide (the stage
-    camera's aspect) at ``spp`` with the render seed of each perturbation."""
+    camera's aspect) at ``spp`` with the render seed of each perturbation; a ``preview`` progress
+    event after each."""
     import mitsuba as mi
 
     from pipeline.scenes import build_scene, load_space_scene
@@ -37,10 +39,12 @@ def render_previews(space: PerturbationSpace, count: int, width: int, spp: int) 
     aspect = conv.camera.aspect if conv.camera else 1.0
     scene = build_scene(conv, width, max(1, round(width / aspect)), PATH_TRACER)
     items = []
+    progress.emit("preview", 0, count)
     for index in range(count):
         p, record = sample_valid_perturbation(space, index, scene)
         image = np.array(mi.render(scene, spp=spp, seed=p.seed))[..., :3]
         items.append(PreviewItem(p, record, image))
+        progress.emit("preview", index + 1, count)
     return items
 
 

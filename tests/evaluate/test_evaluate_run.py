@@ -3,11 +3,12 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.evaluate.catalog import Entry, registered_names, select, select_names
+from pipeline.evaluate.catalog import Entry, available, select
 from pipeline.evaluate.floor import noise_floor
 from pipeline.evaluate.identical import IdenticalOutputs
 from pipeline.evaluate.methods import NOISY, Method
 from pipeline.evaluate.metrics import relative_squared_error, relmse
+from pipeline.evaluate.names import BUILTIN_METHODS, registered_names, select_names
 from pipeline.evaluate.run import KernelSplit, aggregate, evaluate, interval
 from pipeline.evaluate.timing import tiled_item, time_method
 from schemas.report import ALL_SCENES, MethodInfo
@@ -167,6 +168,7 @@ def test_select_applies_patterns_in_order_and_names_the_known_methods():
     assert names(["kpcn", "!gaussian"]) == ["kpcn"]  # excluding an absent method is fine
     with pytest.raises(ValueError, match=r"'bm3d' matches no method; known methods: noisy, nfor, oidn-high-aux"):
         select(entries, ["bm3d"])
+    assert [e.method.name for e in available([])] == list(BUILTIN_METHODS)  # the light list is the registry
     known = registered_names(["kpcn"])
     assert known[0] == "noisy" and {"gaussian", "nlmeans", "nfor", "oidn-high-clean"} <= set(known)
     assert known[-1] == "kpcn" and select_names(known, ["oidn-high-*"]) == [f"oidn-high-{a}" for a in

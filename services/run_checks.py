@@ -1,0 +1,75 @@
+"""What `mcdp validate` checks in a run config beyond its schema, before any work: method
+patterns against the registered methods, every path it names, and where each relative path
+resolves. Nothing is rendered and no checkpoint or scene is loaded."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from schemas.io import SpecError
+from schemas.run import RunConfig
+
+
+@dataclass
+class Findings:
+    """``errors``: problems that stop a run (each names its field); ``notes``: where things resolve."""
+
+    errors: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _methods(cfg: RunConfig, out: Findings) -> None:
+    from pipeline.evaluate.names import RUN_MODEL_NAME, registered_names, select_names
+
+    models = [m.name for m in cfg.evaluation.models] or [RUN_MODEL_NAME]
+    try:
+        chosen = select_names(registered_names(models), cfg.evaluation.methods)
+        out.notes.append(f"evaluation.methods: {len(chosen)} methods: {', '.join(chosen)}")
+    except ValueError as exc:
+        out.errors.append(f"evaluation.methods: {exc}")
+
+
+def _models(cfg: RunConfig, out: Findings) -> None:
+    for n, spec in enumerate(cfg.evaluation.models):
+        path = Path(spec.path)
+        where = "" if path.is_absolute() else f" (relative to the working directory, {Path.cwd()})"
+        if not path.is_file():
+            out.errors.append(f"evaluation.models.{n}.path: {spec.path!r} does not exist{where}")
+
+
+def _held_out(cfg: RunConfig, config_path: Path, out: Findings) -> None:
+    from pipeline.evaluate.heldout_spaces import CONFIGS_DIR, DEFAULT_SPACE, held_out_spaces, resolve_path
+
+    base = config_path.parent.resolve()
+    ev = cfg.evaluation
+    for n, path in enumerate(ev.held_out_spaces or []):
+        found, tried = resolve_path(path, base)
+        if found is not None:
+            out.notes.append(f"evaluation.held_out_spaces.{n}: {path!r} resolved against {found.parent}")
+    try:
+        spaces = held_out_spaces(ev, cfg.dataset, base)
+    except SpecError as exc:
+        out.errors.append(str(exc))
+        return
+    if ev.held_out_spaces is None and not (CONFIGS_DIR / DEFAULT_SPACE).is_file():
+        out.notes.append(f"evaluation.held_out_spaces: {DEFAULT_SPACE} is not shipped; held out instead: "
+                         f"{spaces[0].description}")
+    elif spaces:
+        out.notes.append("held-out scenes: " + ", ".join(h.description for h in spaces))
+
+
+def check_run_config(cfg: RunConfig, config_path: Path) -> Findings:
+    """Every finding for ``cfg`` loaded from ``config_path`` (relative dataset spaces and
+    ``work_dir`` were resolved against its directory by ``schemas.io.load``)."""
+    from pipeline.paths import RunPaths
+
+    out = Findings()
+    out.notes.append(f"outputs go to {RunPaths.of(cfg).root.resolve()} (work_dir resolves against the config file's "
+                     f"directory, {config_path.parent.resolve()})")
+    for n, entry in enumerate(cfg.dataset.spaces):
+        out.notes.append(f"dataset.spaces.{n}: scene {getattr(entry.space, 'scene', entry.space)}, "
+                         f"{entry.train_count} train / {entry.validation_count} validation / {entry.test_count} test")
+    _methods(cfg, out)
+    _models(cfg, out)
+    _held_out(cfg, config_path, out)
+    return out

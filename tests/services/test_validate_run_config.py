@@ -1,0 +1,51 @@
+"""`mcdp validate` on run configs: method patterns, paths and held-out scenes checked before any
+work, without loading models, scenes or the renderer."""
+import json
+import subprocess
+import sys
+
+import yaml
+from typer.testing import CliRunner
+
+from services.cli import app
+from tests.conftest import REPO
+
+
+def _config(tmp_path, **evaluation) -> str:
+    doc = yaml.safe_load((REPO / "configs" / "quickstart.yaml").read_text())
+    doc["dataset"]["space"] = str(REPO / "configs" / "perturbations" / "living_room.yaml")
+    doc["evaluation"] = {**doc.get("evaluation", {}), **evaluation}
+    path = tmp_path / "run.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return str(path)
+
+
+def test_a_misspelled_method_names_the_pattern_and_the_known_methods(tmp_path):
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, methods=["*", "!oidn-hgh-*", "oidn-hgh-clean"])])
+    assert res.exit_code == 2
+    assert "evaluation.methods: method pattern 'oidn-hgh-clean' matches no method" in res.output
+    assert "known methods: noisy, gaussian, nlmeans, nfor, oidn-fast-color" in res.output and "kpcn" in res.output
+
+
+def test_paths_are_checked_and_where_they_resolve_is_said(tmp_path):
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, models=[{"name": "mine", "path": "gone.pt"}],
+                                                       methods=["kpcn"])])
+    assert res.exit_code == 2 and "evaluation.models.0.path: 'gone.pt' does not exist (relative to the" in res.output
+    assert "pattern 'kpcn' matches no method" in res.output  # the model is named 'mine' here
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=["perturbations/attic.yaml"])])
+    assert res.exit_code == 2 and "held_out_spaces.0: 'perturbations/attic.yaml' not found (looked in" in res.output
+    assert str(tmp_path) in res.output and str(REPO / "configs") in res.output
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=["perturbations/kitchen.yaml"])])
+    assert res.exit_code == 0, res.output
+    assert f"'perturbations/kitchen.yaml' resolved against {REPO / 'configs' / 'perturbations'}" in res.output
+    assert f"work_dir resolves against the config file's directory, {tmp_path}" in res.output
+    assert json.loads(res.stdout.strip().splitlines()[-1])["valid"] is True
+
+
+def test_validate_loads_no_model_scene_or_renderer(tmp_path):
+    """What keeps `mcdp validate` at a fraction of a second: torch, Mitsuba and USD stay unloaded."""
+    code = ("import sys; from typer.testing import CliRunner; from services.cli import app; "
+            f"r = CliRunner().invoke(app, ['validate', {_config(tmp_path, methods=['nope'])!r}]); "
+            "print(r.exit_code, sorted(m for m in ('torch', 'mitsuba', 'pxr', 'pyoidn') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "2 []"
