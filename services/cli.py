@@ -23,9 +23,17 @@ app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train 
 
 
 @app.command()
-def validate(file: Path = typer.Argument(..., help="perturbation space or run config (YAML/JSON)")) -> None:
+def validate(file: Path = typer.Argument(..., help="perturbation space or run config (YAML/JSON)"),
+             deep: bool = typer.Option(False, "--deep", help="also open each space's scene: slots, prims and "
+                                       "lights exist, hotspots and camera boxes lie near its bounds")) -> None:
     """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not."""
     model = _load(file)
+    if deep:
+        from services.cli_scene import deep_problems
+
+        problems = deep_problems(model)
+        if problems:
+            _fail("\n".join(f"{file}: {p}" for p in problems))
     say("ok:", "green", f"{file} is a valid {model.kind}")
     print(json.dumps({"file": str(file), "kind": model.kind, "valid": True}))
 

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from pxr import Usd
 
 from pipeline.scenes.assets import check_inside
 from pipeline.scenes.converted import ConvertedScene, EnvironmentData
@@ -80,3 +81,14 @@ def load_space_scene(space: PerturbationSpace) -> ConvertedScene:
     """The scene of a perturbation space, opened as the space says (scene, scene_root, stage
     options): the one place preview, pruning, references, datasets and evaluation open it."""
     return load_scene(space.scene, root=space.scene_root, options=space.stage)
+
+
+def variant_set_owners(ref: str, root: str | Path | None = None) -> dict[str, list[str]]:
+    """Variant set name -> the prims that have it (default selections composed), sorted."""
+    path, root_dir = scene_file(ref, root)
+    stage = open_stage(path, root_dir).stage
+    owners: dict[str, list[str]] = {}
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
+        for name in prim.GetVariantSets().GetNames() if prim.HasVariantSets() else []:
+            owners.setdefault(name, []).append(str(prim.GetPath()))
+    return owners
