@@ -95,6 +95,9 @@ def test_broken_metadata_marks_items_bad_and_a_rerun_repairs_the_store(tiny_run_
     assert sorted(out["bad"]) == ["0", "1", "2"] and out["complete"] == 3  # 2's metadata is sound, its data not
     assert "items/zarr.json is missing" in res.output and "ignored: stray" in res.output
     assert "attribute nonfinite" in out["bad"]["1"] and "reference is missing" in out["bad"]["2"]
+    res = runner.invoke(app, ["export", str(store), "--item", "2", "--out", str(tmp_path / "exr")])
+    assert res.exit_code == 2 and "item 2 of" in res.output and "re-renders it" in res.output, res.output
+    assert not (tmp_path / "exr").exists()
 
     (store / "zarr.json").unlink()
     res = runner.invoke(app, ["inspect", str(store)])
