@@ -41,18 +41,20 @@ class Style:
     size: float
     linewidth: float
     zorder: int
+    label: str
 
 
 def method_styles(methods: list[MethodInfo]) -> dict[str, Style]:
-    """A stable style per method, in order: family marker, models highlighted."""
+    """A stable style per method, in order: family marker, models highlighted, labelled with every
+    identical mode (``MethodInfo.label``)."""
     out, models, others = {}, 0, 0
     for m in methods:
         if m.family == "model":
-            out[m.name] = Style(MODEL_COLORS[models % len(MODEL_COLORS)], "*", 14.0, 2.5, 5)
+            out[m.name] = Style(MODEL_COLORS[models % len(MODEL_COLORS)], "*", 14.0, 2.5, 5, m.label)
             models += 1
         else:
             out[m.name] = Style(OTHER_COLORS[others % len(OTHER_COLORS)], FAMILY_MARKERS.get(m.family, "D"), 6.0,
-                                1.2, 3)
+                                1.2, 3, m.label)
             others += 1
     return out
 
@@ -101,10 +103,10 @@ def speed_accuracy_figure(rows: list[ResultRow], spp: int, styles: dict[str, Sty
         for r in at:
             s = styles[r.method]
             if r.seconds_per_mpx <= 0:
-                ax.axhline(getattr(r, field), color=s.color, ls="--", lw=s.linewidth, label=f"{r.method} (untimed)")
+                ax.axhline(getattr(r, field), color=s.color, ls="--", lw=s.linewidth, label=f"{s.label} (untimed)")
             else:
                 ax.plot([r.seconds_per_mpx], [getattr(r, field)], ls="none", marker=s.marker, ms=s.size,
-                        color=s.color, zorder=s.zorder, label=r.method)
+                        color=s.color, zorder=s.zorder, label=s.label)
         xs, ys = [r.seconds_per_mpx for r in timed], [getattr(r, field) for r in timed]
         front = pareto_front(xs, ys, higher)
         if front:
@@ -139,7 +141,7 @@ def error_spp_figure(rows: list[ResultRow], styles: dict[str, Style]) -> Figure:
             s = styles[method]
             pts = sorted((r.spp, r.relmse) for r in mine if r.method == method)
             ax.plot(*zip(*pts), marker=s.marker, ms=s.size * 0.7, lw=s.linewidth, color=s.color, zorder=s.zorder,
-                    label=method)
+                    label=s.label)
         floor = sorted({(r.spp, r.noise_floor) for r in mine})
         ax.plot(*zip(*floor), **FLOOR_STYLE, label="reference noise floor")
         spps = sorted({r.spp for r in mine})

@@ -38,6 +38,7 @@ body { font-family: sans-serif; margin: 1.5em; }
 table { border-collapse: collapse; margin-bottom: 1.5em; font-size: 0.9em; }
 td, th { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
 td.t, th.t { text-align: left; }
+td.m { text-align: left; white-space: nowrap; }
 .best { font-weight: bold; }
 .bad { color: #c00; font-weight: bold; }
 .model { background: #fff3f3; }
@@ -114,7 +115,7 @@ def _headline(report: EvaluationReport) -> str:
             f"different).</p><table>{head}{''.join(body)}</table><p>{_esc(stability_line(report))}</p>")
 
 
-def _results(rows: list[ResultRow], families: dict[str, str]) -> str:
+def _results(rows: list[ResultRow], families: dict[str, str], labels: dict[str, str]) -> str:
     head = ("<tr><th class=t>method</th><th class=t>scene</th><th>spp</th><th>relMSE</th><th>min</th><th>max</th>"
             "<th>90% interval</th><th>noise floor</th><th>MSE</th><th>MAPE</th><th>SSIM</th><th>PSNR (dB)</th>"
             "<th>FLIP</th><th>bias relMSE</th><th>variance relMSE</th><th>s / Mpx</th><th>items</th>"
@@ -127,7 +128,8 @@ def _results(rows: list[ResultRow], families: dict[str, str]) -> str:
         ci = "n/a" if r.relmse_ci90 is None else f"{r.relmse_ci90[0]:.4g} to {r.relmse_ci90[1]:.4g}"
         cls = " class=model" if families.get(r.method) == "model" else ""
         body.append(
-            f"<tr{cls}><td class=t>{_esc(r.method)}</td><td class=t>{_esc(_scene(r.scene, r.held_out))}</td>"
+            f"<tr{cls}><td class=m>{_esc(labels.get(r.method, r.method))}</td>"
+            f"<td class=m>{_esc(_scene(r.scene, r.held_out))}</td>"
             f"<td>{r.spp}</td><td class='{'best' if r.within_noise else ''}'>{r.relmse:.4g}</td>"
             f"<td>{r.relmse_min:.4g}</td><td>{r.relmse_max:.4g}</td><td>{ci}</td><td>{r.noise_floor:.3g}</td>"
             f"<td>{r.mse:.4g}</td><td>{r.mape:.4g}</td><td>{r.ssim:.4f}</td><td>{r.psnr:.2f}</td><td>{r.flip:.4f}</td>"
@@ -154,27 +156,25 @@ def _per_item(report: EvaluationReport) -> str:
     return f"<p>relMSE per item.</p><table>{head}{body}</table>"
 
 
-def _figure(img: np.ndarray, caption: str) -> str:
-    """One labelled image; ``caption`` is HTML."""
-    return f"<figure><img src='{_png_uri(img)}' alt=''><figcaption>{caption}</figcaption></figure>"
+def _figure(images: list[np.ndarray], caption: str) -> str:
+    """Labelled images (uint8 RGB), one above the other; ``caption`` is HTML."""
+    tags = "".join(f"<img src='{_png_uri(img)}' alt=''>" for img in images)
+    return f"<figure>{tags}<figcaption>{caption}</figcaption></figure>"
 
 
 def _crops(strip: Strip, size: int) -> str:
     """The worst window of the noisy input: noisy | other methods in order | reference, each with
-    its relMSE over the crop, and below each its error heat map."""
+    its relMSE over the crop and, below it, its error heat map."""
     names = sorted(strip.outputs, key=lambda n: n != "noisy")
     y0, y1, x0, x1 = worst_window(strip.outputs.get("noisy", strip.reference), strip.reference, size)
     ref = strip.reference[y0:y1, x0:x1]
     crops = {n: strip.outputs[n][y0:y1, x0:x1] for n in names}
-    cells = [_figure(to_srgb8(c), f"{_esc(n)}<br>relMSE {relmse(finite(c), ref):.4g}") for n, c in crops.items()]
-    cells.append(_figure(to_srgb8(ref), "reference<br>&nbsp;"))
-    maps = [_figure(error_map(finite(c), ref), f"{_esc(n)} error") for n, c in crops.items()]
-    lo, hi = ERROR_MAP_RANGE
+    cells = [_figure([to_srgb8(c), error_map(finite(c), ref)], f"{_esc(n)}<br>relMSE {relmse(finite(c), ref):.4g}")
+             for n, c in crops.items()]
+    cells.append(_figure([to_srgb8(ref)], "reference<br>&nbsp;"))
     title = (f"item {strip.item} ({_esc(_scene(strip.scene, strip.held_out))}), {strip.spp} spp, "
              f"crop y {y0}:{y1}, x {x0}:{x1}")
-    return (f"<h3>{title}</h3><div class=strip>{''.join(cells)}</div>"
-            f"<p>Error maps: per-pixel relative squared error, log scale {lo:g} (black) to {hi:g} (yellow).</p>"
-            f"<div class=strip>{''.join(maps)}</div>")
+    return f"<h3>{title}</h3><div class=strip>{''.join(cells)}</div>"
 
 
 def _stability_cell(r: StabilityRow) -> str:
@@ -193,14 +193,15 @@ def _stability(report: EvaluationReport) -> str:
     inputs = {r.case: r.input_relmse for r in report.stability}
     head = ("<tr><th class=t>method</th>" + "".join(f"<th>{_esc(c)}<br><small>input relMSE {inputs[c]:.3g}</small>"
                                                      "</th>" for c in cases) + "</tr>")
+    labels = {m.name: m.label for m in report.methods}
     body = "".join(
-        f"<tr><td class=t>{_esc(m)}</td>"
+        f"<tr><td class=m>{_esc(labels.get(m, m))}</td>"
         + "".join(_stability_cell(cell[(m, c)]) if (m, c) in cell else "<td>n/a</td>" for c in cases) + "</tr>"
         for m in methods)
     counts = verdict_counts(report)
     summary_head = "<tr><th class=t>method</th>" + "".join(f"<th>{v}</th>" for v in VERDICTS) + "</tr>"
-    summary = "".join(f"<tr><td class=t>{_esc(m)}</td>" + "".join(f"<td>{c[v]}</td>" for v in VERDICTS) + "</tr>"
-                      for m, c in counts.items())
+    summary = "".join(f"<tr><td class=m>{_esc(labels.get(m, m))}</td>"
+                      + "".join(f"<td>{c[v]}</td>" for v in VERDICTS) + "</tr>" for m, c in counts.items())
     notes = "".join(f"<li><b>{_esc(c.name)}</b> ({c.spp} spp): {_esc(c.description)}</li>" for c in report.stress_cases)
     legend = " ".join(f"<span style='background:{VERDICT_COLORS[v]};padding:0 .4em'>{v}</span>" for v in VERDICTS)
     return (f"<p>{_esc(stability_line(report))}</p><p>Verdicts: {legend}. Degraded: relMSE above the noisy input's "
@@ -250,6 +251,7 @@ def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = 
     plot = (f"<img class=chart src='{figure_uri(error_spp_figure(report.results, styles))}' alt='relMSE against spp'>"
             if report.results else "")
     families = {m.name: m.family for m in report.methods}
+    labels = {m.name: m.label for m in report.methods}
     return (
         "<!DOCTYPE html><html><head><meta charset='utf-8'>"
         f"<title>Evaluation: {_esc(report.variant)}</title>"
@@ -260,9 +262,11 @@ def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = 
         f"<h2>Items</h2>{_items(report)}"
         f"<h2>Headline</h2>{_headline(report)}"
         f"<h2>Accuracy against speed</h2>{speed}<h2>relMSE against spp</h2>{plot}"
-        f"<h2>Results</h2>{_results(report.results, families)}"
+        f"<h2>Results</h2>{_results(report.results, families, labels)}"
         f"<h2>Per item</h2>{_per_item(report)}"
-        f"<h2>Crops</h2>{''.join(_crops(s, crop_size) for s in strips)}"
+        f"<h2>Crops</h2><p>Under each crop its error map: per-pixel relative squared error, log scale "
+        f"{ERROR_MAP_RANGE[0]:g} (black) to {ERROR_MAP_RANGE[1]:g} (yellow).</p>"
+        f"{''.join(_crops(s, crop_size) for s in strips)}"
         f"<h2>Stability</h2>{_stability(report)}"
         f"<h2>Model size</h2>{_selection(report)}"
         f"<h2>Methods</h2>{_methods(report)}</body></html>"

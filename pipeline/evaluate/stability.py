@@ -22,8 +22,9 @@ from schemas.report import StabilityRow
 
 #: Longest exception message kept in a row.
 ERROR_CHARS = 300
-#: A relMSE counts as above the input's when it exceeds ``input * (1 + RTOL) + ATOL``.
-WORSE_RTOL, WORSE_ATOL = 1e-6, 1e-12
+#: A relMSE counts as above the input's when it exceeds ``input * (1 + RTOL) + ATOL`` (1e-6: an error of
+#: 1e-4 on a black pixel, invisible even in HDR).
+WORSE_RTOL, WORSE_ATOL = 1e-6, 1e-6
 #: An image is constant when its range is at most this fraction of the reference's peak.
 CONSTANT_FRACTION = 1e-6
 

@@ -36,6 +36,13 @@ def test_report_renders_in_chromium(browser, store_report):
     images, errors = _open(browser, Path(store_report[0]))
     assert len(images) > 10 and all(done and width > 0 for done, width, _ in images), images
     assert errors == []
+    # every chart is shown whole: inside the page, scaled down at most (its labels are inside the
+    # PNG: tests/evaluate/test_evaluate_charts.py checks them against the figure's bounds)
+    charts = browser.execute_script(
+        "return Array.from(document.querySelectorAll('img.chart')).map(i => {const r = i.getBoundingClientRect(); "
+        "return [i.alt, r.left, r.right, r.width / i.naturalWidth, document.documentElement.clientWidth]})")
+    assert len(charts) == 5 and {c[0] for c in charts} >= {"relMSE against spp", "accuracy against speed at 2 spp"}
+    assert all(left >= 0 and right <= page + 1 and 0.3 < scale <= 1.0 for _, left, right, scale, page in charts)
     height = browser.execute_script("return document.documentElement.scrollHeight")
     browser.set_window_size(1400, min(height, 16000))
     ARTIFACTS.mkdir(exist_ok=True)

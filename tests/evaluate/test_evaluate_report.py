@@ -76,18 +76,18 @@ def test_write_report_is_self_contained(report_and_strips, tmp_path):
     assert "tiny&lt;1&gt;" in page and "m.pt" in page and "s.zarr" in page and "test cpu" in page
     assert not re.search(r"(src|href)=['\"](?!data:)", page)  # every asset is inline
     uris = re.findall(r"src='data:image/png;base64,([^']+)'", page)
-    assert len(uris) == 3 + 1 + 3 * (4 + 3)  # speed charts per spp, error vs spp, 3 spp x (crops + ref, maps)
+    assert len(uris) == 3 + 1 + 3 * (3 * 2 + 1)  # speed charts per spp, error vs spp, 3 spp x (crop + map, ref)
     for chart in uris[:4]:
         assert Image.open(io.BytesIO(base64.b64decode(chart))).size[0] > 400
-    crop = np.asarray(Image.open(io.BytesIO(base64.b64decode(uris[4 + 2]))))  # first strip: "nfor"
+    crop = np.asarray(Image.open(io.BytesIO(base64.b64decode(uris[4 + 4]))))  # first strip: "nfor" (crop, map)
     assert crop.shape == (16, 16, 3)
-    heat = np.asarray(Image.open(io.BytesIO(base64.b64decode(uris[4 + 4]))))  # first error map: "noisy"
+    heat = np.asarray(Image.open(io.BytesIO(base64.b64decode(uris[4 + 1]))))  # under the "noisy" crop
     assert heat.shape == (16, 16, 3) and heat.std() > 0
     assert "12 values, 1 of 1 items" in page  # non-finite flagged in the table
     assert "RuntimeError: &lt;boom&gt;" in page and "all-black frame" in page and "not applicable" in page
     assert "b1-c8-k3" in page and "chosen" in page and "within 2% of the best" in page
     assert "256 x 256" in page and "1 CPU threads" in page and "validation items 5, 6" in page
-    assert "nfor-twin" in page and "90% interval" in page and "noise floor" in page
+    assert "nfor = nfor-twin" in page and "90% interval" in page and "noise floor" in page
     assert "all test scenes" in page and "the item&#x27;s halves at 8 spp" in page
 
 

@@ -102,7 +102,7 @@ def test_evaluate_store_writes_every_section(store_report):
 
     page = open(html_path).read()
     for section in ("Items", "Headline", "Accuracy against speed", "Per item", "Crops", "Stability", "Model size",
-                    "held_out_scene", "(held out)", "Error maps"):
+                    "held_out_scene", "(held out)", "error map"):
         assert section in page
     md = headline_markdown(report)
     assert md.startswith("| spp | noisy |") and "kpcn" in md
