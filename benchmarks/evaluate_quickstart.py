@@ -1,13 +1,14 @@
 """Wall time of the evaluation stage on a finished quickstart run (`make demo` first).
 
-Runs ``evaluate_store`` with the run config's evaluation section (every method, FLIP, OIDN, the
-stability suite; the model-size sweep as configured) on the run's store and checkpoint, into a
-scratch directory, timing each phase through the stage's progress events. Prints the headline
-markdown on stderr.
+Runs ``prepare_and_evaluate`` with the run config's evaluation section (held-out items, every
+method, FLIP, OIDN, the stability suite, timing at the configured size; the model-size sweep as
+configured) on the run's store and checkpoint, into a scratch directory, timing each phase
+through the stage's progress events (preparation: the held-out render and the sweep's training).
+Prints the headline markdown on stderr.
 
     .venv/bin/python benchmarks/evaluate_quickstart.py [--config configs/quickstart.yaml] [--model PT]
         [--methods '*' '!nfor'] [--no-stability]
-Last stdout line: {"total_s", "phases_s", "methods", "items", "spps", "host"}
+Last stdout line: {"total_s", "phases_s", "methods", "items", "spps", "timing_size", "host", "report_json"}
 """
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from pipeline.core import progress
-    from pipeline.evaluate.stage import evaluate_store
+    from pipeline.evaluate.stage import PHASES, prepare_and_evaluate
     from pipeline.evaluate.summary import headline_markdown
     from pipeline.paths import RunPaths
     from pipeline.train.loop import CHECKPOINT_NAME
@@ -51,30 +52,29 @@ def main() -> None:
         stability = evaluation.stability.model_copy(update={"enabled": False})
         evaluation = evaluation.model_copy(update={"stability": stability})
     out = args.out or tempfile.mkdtemp(prefix="mcdp-eval-bench-")
-    marks: list[tuple[int, float]] = []
+    marks: list[float] = []
 
     def listener(stage: str, done: int, total: int) -> None:
         if stage == "evaluate":
-            marks.append((done, time.perf_counter()))
+            marks.append(time.perf_counter())
 
     progress.subscribe(listener)
     t0 = time.perf_counter()
     try:
-        _, json_path = evaluate_store(paths.store, model, evaluation, out, patch_store=paths.patches,
-                                      training=cfg.training)
+        _, json_path = prepare_and_evaluate(paths.store, model, evaluation, out, patch_store=paths.patches,
+                                            training=cfg.training, base_dir=Path(args.config).parent)
     finally:
         progress.unsubscribe(listener)
     total = time.perf_counter() - t0
     report = EvaluationReport.model_validate_json(Path(json_path).read_text())
-    labels = ["load items and models", "main evaluation",
-              *(["stability suite"] if evaluation.stability.enabled else []),
-              "model-size sweep and report" if evaluation.model_sweep.enabled else "report"]
-    times = [t0] + [t for _, t in marks]
+    labels = ["held-out render, sweep training, loading", *PHASES]
+    times = [t0, *marks]
     phases = {label: round(b - a, 2) for label, a, b in zip(labels, times, times[1:])}
     print(headline_markdown(report), file=sys.stderr)
     print(json.dumps({"total_s": round(total, 2), "phases_s": phases, "methods": len(report.methods),
                       "items": len(report.items), "spps": sorted({r.spp for r in report.results}),
-                      "host": report.host, "report_json": json_path}))
+                      "timing_size": [report.timing.width, report.timing.height], "host": report.host,
+                      "report_json": json_path}))
 
 
 if __name__ == "__main__":
