@@ -82,11 +82,23 @@ class PatchConfig(StrictModel):
 
 
 Loss = Literal["mse", "relmse", "l1", "mape", "ssim", "msssim"]
+#: Odd kernel sizes (an enum, so a form and the server-side JSON Schema refuse an even one).
+KernelSize = Literal[3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33, 35, 37, 39, 41]
+#: Network inputs: 'full', every pipeline buffer with its variance; 'albedo_normal', colour,
+#: albedo and normal only (what every renderer writes).
+FeatureSet = Literal["full", "albedo_normal"]
+#: Fields that define a network (its weights' shapes and meaning): a fine-tuned model takes
+#: them from the checkpoint it starts from.
+ARCHITECTURE_FIELDS = ("feature_set", "color_features", "normalization", "backbone", "block", "residual", "blocks",
+                       "repeats", "channels", "reconstruction", "kernel_size", "kernel_norm", "factorize",
+                       "albedo_kernel_size", "scales", "multiscale")
 
 
 class TrainingConfig(StrictModel):
     """One configurable denoiser family (seed ch. 4, 5, 7) and how to train it."""
 
+    feature_set: FeatureSet = Field("full", description="inputs: every buffer with variances ('full'), or "
+                                                        "colour + albedo + normal ('albedo_normal')")
     color_features: Literal["log", "gamma", "decomposed"] = Field(
         "log", description="colour pre-processing: log(1+c), c^(1/2.2), or [clamp(c, 0, 1), log(max(c, 1))]")
     normalization: Literal["standardize", "zca"] = Field("standardize", description="per-feature or ZCA whitening")
@@ -98,10 +110,10 @@ class TrainingConfig(StrictModel):
     repeats: int = Field(1, ge=1, le=16, description="passes through the multi-block, sharing weights (m)")
     channels: int = Field(32, ge=4, le=512, description="features per pixel (U-Net: of its first level)")
     reconstruction: Literal["kernel", "direct"] = "kernel"
-    kernel_size: int = Field(5, ge=3, le=41)
+    kernel_size: KernelSize = 5
     kernel_norm: Literal["softmax", "l2", "sum"] = "softmax"
     factorize: bool = Field(False, description="denoise albedo and irradiance separately, multiply")
-    albedo_kernel_size: int = Field(5, ge=3, le=41, description="kernel size for the albedo factor")
+    albedo_kernel_size: KernelSize = Field(5, description="kernel size for the albedo factor")
     scales: int = Field(1, ge=1, le=4, description="image scales, each halving the resolution")
     multiscale: Literal["sequential", "parallel"] = "sequential"
     loss: Loss = "mape"
@@ -120,14 +132,19 @@ class TrainingConfig(StrictModel):
     validate_every: int = Field(0, ge=0, description="steps between validations (0: only at the end)")
     early_stopping_patience: int | None = Field(
         None, ge=1, description="stop after this many validations without a new best relMSE")
+    init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
+                                                    "weights and statistics are the start, its architecture the "
+                                                    "network's; relative to the working directory")
+    augment: bool = Field(True, description="augment every patch again as it is loaded (colour and normal "
+                                            "permutation, mirroring, quarter turns)")
+    loader_workers: int = Field(0, ge=0, le=64, description="DataLoader worker processes reading and augmenting "
+                                                            "patches (0: in the training process)")
+    mixed_precision: bool = Field(True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
     device: Literal["auto", "cpu", "cuda"] = "auto"
     seed: int = Field(0, ge=0)
 
     @model_validator(mode="after")
     def _consistent(self) -> TrainingConfig:
-        for name in ("kernel_size", "albedo_kernel_size"):
-            if getattr(self, name) % 2 == 0:
-                raise ValueError(f"{name} must be odd (got {getattr(self, name)}); use e.g. 5 or 7")
         if self.block == "bottleneck" and self.channels % 2:
             raise ValueError(f"the bottleneck block halves channels; channels must be even (got {self.channels})")
         if (self.finetune_loss is None) != (self.finetune_steps == 0):

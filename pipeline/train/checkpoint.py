@@ -38,7 +38,7 @@ def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: 
     payload = {
         "version": CHECKPOINT_VERSION,
         "config": cfg.model_dump(),
-        "features": feature_layout(cfg.color_features),
+        "features": feature_layout(cfg.color_features, cfg.feature_set),
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "steps": steps,
         "extra": extra or {},
@@ -72,9 +72,9 @@ def read_checkpoint(path: str) -> dict:
     except ValidationError as exc:
         raise ValueError(f"{path}: its training config is invalid ({exc.errors()[0]['loc']}: "
                          f"{exc.errors()[0]['msg']})") from None
-    if ckpt["features"] != feature_layout(cfg.color_features):
+    if ckpt["features"] != feature_layout(cfg.color_features, cfg.feature_set):
         raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes "
-                         f"{feature_layout(cfg.color_features)}")
+                         f"{feature_layout(cfg.color_features, cfg.feature_set)}")
     tensors = ckpt["state_dict"]
     if not all(isinstance(v, torch.Tensor) for v in tensors.values()):
         raise ValueError(f"{path}: state_dict holds values that are not tensors")
@@ -87,13 +87,13 @@ def read_checkpoint(path: str) -> dict:
     return ckpt
 
 
-def check_buffers(buffers: Mapping[str, np.ndarray]) -> tuple[int, int]:
-    """(H, W) shared by the ``INPUT_BUFFERS`` of ``buffers``; a ValueError names any that is
+def check_buffers(buffers: Mapping[str, np.ndarray], names: tuple[str, ...] = INPUT_BUFFERS) -> tuple[int, int]:
+    """(H, W) shared by the buffers ``names`` of ``buffers``; a ValueError names any that is
     missing or whose shape is not (H, W, channels)."""
-    missing = [n for n in INPUT_BUFFERS if n not in buffers]
+    missing = [n for n in names if n not in buffers]
     if missing:
-        raise ValueError(f"missing input buffers: {', '.join(missing)} (need {', '.join(INPUT_BUFFERS)})")
-    shapes = {n: tuple(np.shape(buffers[n])) for n in INPUT_BUFFERS}
+        raise ValueError(f"missing input buffers: {', '.join(missing)} (need {', '.join(names)})")
+    shapes = {n: tuple(np.shape(buffers[n])) for n in names}
     h, w = shapes["color"][:2]
     wrong = {n: s for n, s in shapes.items() if s != (h, w, FEATURE_CHANNELS[n.removesuffix("_var")])}
     if wrong:
@@ -115,20 +115,21 @@ class Denoiser:
         """Denoised colour (H, W, 3) float32 from full-buffer estimates name -> (H, W, C) float32
         (``Item.buffers(spp)``; extra keys are ignored), in ``tiled`` cores of ``tile`` pixels.
         Non-finite inputs are zeroed (logged)."""
-        check_buffers(buffers)
-        clean, bad = sanitize({k: buffers[k] for k in INPUT_BUFFERS})
+        names = self.model.input_buffers
+        check_buffers(buffers, names)
+        clean, bad = sanitize({k: buffers[k] for k in names})
         if bad:
             log.warning("denoise: replaced %d non-finite input values by 0", bad)
         with torch.inference_mode():
-            out = tiled(self.model, to_tensors(clean, INPUT_BUFFERS), tile, self.model.radius,
+            out = tiled(self.model, to_tensors(clean, names), tile, self.model.radius,
                         self.model.alignment, self.device)
         return out[0].permute(1, 2, 0).numpy().astype(np.float32, copy=False)
 
 
 def nonfinite_pixels(buffers: Mapping[str, np.ndarray]) -> int:
-    """Pixels with a NaN or infinite value in any of the ``INPUT_BUFFERS`` (each (H, W, C))."""
+    """Pixels with a NaN or infinite value in any of the ``INPUT_BUFFERS`` given (each (H, W, C))."""
     bad = np.zeros(np.shape(buffers["color"])[:2], dtype=bool)
-    for name in INPUT_BUFFERS:
+    for name in (n for n in INPUT_BUFFERS if n in buffers):
         bad |= ~np.isfinite(buffers[name]).all(axis=-1)
     return int(bad.sum())
 

@@ -17,7 +17,6 @@ from torch import nn
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.kernels import KernelFilter
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import INPUT_BUFFERS
 from schemas.run import TrainingConfig
 
 
@@ -47,7 +46,7 @@ def model_cost(cfg: TrainingConfig, side: int = 128) -> Cost:
 
     hooks = [m.register_forward_hook(conv_hook if isinstance(m, nn.Conv2d) else kernel_hook)
              for m in net.modules() if isinstance(m, (nn.Conv2d, KernelFilter))]
-    blank = {k: torch.zeros(1, FEATURE_CHANNELS[k.removesuffix("_var")], side, side) for k in INPUT_BUFFERS}
+    blank = {k: torch.zeros(1, FEATURE_CHANNELS[k.removesuffix("_var")], side, side) for k in net.input_buffers}
     with torch.no_grad():
         net(blank)
     for h in hooks:

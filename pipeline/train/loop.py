@@ -20,23 +20,25 @@ from time import monotonic
 import numpy as np
 import torch
 
-from pipeline.patches.dataset import PatchChunks, iterate_batches
+from pipeline.patches.dataset import PatchChunks
+from pipeline.patches.loader import batch_loader
 from pipeline.train.checkpoint import Denoiser, read_checkpoint, save_checkpoint
 from pipeline.train.curves import write_curves
 from pipeline.train.device import resolve_device
 from pipeline.train.loss import LOSSES
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
+from pipeline.train.preprocess import input_buffers, sanitize, to_tensors
 from pipeline.train.schedule import phase_at
 from pipeline.train.state import RunState, restore, training_payload
 from pipeline.train.validate import Validation, validate, validation_items
+from pipeline.train.warm_start import warm_start
 from schemas.run import TrainingConfig
 
 #: Normalisation statistics use at most this many chunks (16 patches each), evenly spaced.
 STATS_MAX_CHUNKS = 128
 CHECKPOINT_NAME, LAST_NAME, BEST_NAME = "model.pt", "last.pt", "best.pt"
 #: Config fields that do not change a run's trajectory: a run may resume under other values.
-RESUMABLE_CHANGES = {"time_budget_s", "device"}
+RESUMABLE_CHANGES = {"time_budget_s", "device", "loader_workers"}
 log = logging.getLogger(__name__)
 
 #: progress(step, loss) after each optimiser step.
@@ -51,7 +53,7 @@ def fit_normalizers(model: DenoisingNet, chunks: PatchChunks, method: str, devic
         def batches(scale: int = scale) -> Iterator[torch.Tensor]:
             for i in picks:
                 clean, _ = sanitize(chunks[int(i)])
-                yield model.scale_features(to_tensors(clean, INPUT_BUFFERS, device))[scale]
+                yield model.scale_features(to_tensors(clean, model.input_buffers, device))[scale]
 
         net.normalizer.fit(batches, method)
 
@@ -109,9 +111,11 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
     """Train on the patch store at ``patch_store``; ``validation`` is a list of held-out Items or a
     dataset store path (its complete 'validation' items). Returns the path of ``model.pt``."""
     session_start = monotonic()
+    start = warm_start(cfg)
+    cfg = start.cfg
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
-    chunks = PatchChunks(patch_store, (*INPUT_BUFFERS, "reference"))
+    chunks = PatchChunks(patch_store, (*input_buffers(cfg.feature_set), "reference"))
     items = validation_items(validation)
     data = _data_signature(chunks)
     torch.manual_seed(cfg.seed)
@@ -123,14 +127,19 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
         run.state = restore(ckpt, run.optimizer)
         log.info("resuming %s at step %d", out_dir, run.state.step)
     else:
-        fit_normalizers(model, chunks, cfg.normalization, device)
+        if start.state_dict is not None:
+            model.load_state_dict(start.state_dict)
+        else:
+            fit_normalizers(model, chunks, cfg.normalization, device)
         run.state = RunState(data=data)
     result = os.path.join(out_dir, CHECKPOINT_NAME)
     state = run.state
     if state.stopped and os.path.exists(result):
         return result
     denoiser = Denoiser(model, cfg, 0, device) if items else None
-    batches = iterate_batches(chunks, cfg.batch_size, cfg.seed, start=state.step)
+    batches = batch_loader(chunks, cfg.batch_size, cfg.seed, start=state.step, augment=cfg.augment,
+                           workers=cfg.loader_workers)
+    autocast = torch.autocast("cuda", dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.mixed_precision)
     first_step, elapsed_before = state.step, state.elapsed_s
     model.train()
     train_start = monotonic()
@@ -142,7 +151,7 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
                 "device": str(device), "patches": chunks.count, "nonfinite_replaced": state.nonfinite,
                 "final_loss": float(np.mean(state.losses[-20:])) if state.losses else None,
                 "phases": state.phases, "best": state.best, "steps_planned": cfg.total_steps,
-                "stopped_by": state.stopped}
+                "stopped_by": state.stopped, "data": data, **({"init_from": start.source} if start.source else {})}
 
     while not state.stopped:  # a run killed after it stopped only needs finishing
         state.elapsed_s = elapsed_before + monotonic() - session_start
@@ -156,7 +165,9 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
             group["lr"] = phase.lr
         arrays, bad = sanitize(next(batches))
         batch = to_tensors(arrays, chunks.names, device)
-        loss = LOSSES[phase.loss](model(batch), batch["reference"])
+        with autocast:
+            out = model(batch)
+        loss = LOSSES[phase.loss](out.float(), batch["reference"])
         run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         run.optimizer.step()

@@ -1,7 +1,7 @@
 """The configurable denoiser family: pre-processing, normalisation, body, reconstruction, scales.
 
-``DenoisingNet(cfg)`` maps sanitised raw buffers name -> (N, C, H, W) (``INPUT_BUFFERS``) to the
-denoised linear colour (N, 3, H, W). Per scale: features (``preprocess``) -> ``Normalizer``
+``DenoisingNet(cfg)`` maps sanitised raw buffers name -> (N, C, H, W) (``input_buffers``: those of
+``cfg.feature_set``) to the denoised linear colour (N, 3, H, W). Per scale: features (``preprocess``) -> ``Normalizer``
 (buffers of the state dict, fitted before training) -> body (``BlockStack`` m x n network or
 ``UNet``) -> ``Reconstruction`` (kernel or direct, optionally factorised). With ``scales`` > 1 the
 buffers form a Gaussian pyramid (variances through squared weights) and each scale has its own
@@ -21,7 +21,7 @@ from torch import nn
 from pipeline.train.blocks import BlockStack, UNet
 from pipeline.train.filters import DOWN_RADIUS, downsample, upsample
 from pipeline.train.normalize import Normalizer
-from pipeline.train.preprocess import DEPTH_RADIUS, INPUT_BUFFERS, feature_layout, features
+from pipeline.train.preprocess import DEPTH_RADIUS, feature_layout, features, input_buffers
 from pipeline.train.reconstruct import Reconstruction
 from schemas.run import TrainingConfig
 
@@ -33,8 +33,8 @@ class ScaleNet(nn.Module):
 
     def __init__(self, cfg: TrainingConfig):
         super().__init__()
-        self.color_features = cfg.color_features
-        cin = sum(feature_layout(cfg.color_features).values())
+        self.color_features, self.feature_set = cfg.color_features, cfg.feature_set
+        cin = sum(feature_layout(cfg.color_features, cfg.feature_set).values())
         self.normalizer = Normalizer(cin)
         if cfg.backbone == "unet":
             self.body: BlockStack | UNet = UNet(cin, cfg.channels)
@@ -44,7 +44,7 @@ class ScaleNet(nn.Module):
         self.radius = DEPTH_RADIUS + self.body.radius + self.reconstruction.radius
 
     def features(self, b: Buffers) -> torch.Tensor:
-        return features(b, self.color_features)
+        return features(b, self.color_features, self.feature_set)
 
     def forward(self, b: Buffers) -> torch.Tensor:
         """Normalisation and body run channels-last (N, H, W, C in memory: oneDNN's native conv
@@ -58,6 +58,8 @@ class DenoisingNet(nn.Module):
     def __init__(self, cfg: TrainingConfig):
         super().__init__()
         self.nets = nn.ModuleList(ScaleNet(cfg) for _ in range(cfg.scales))
+        #: The raw buffers ``forward`` reads.
+        self.input_buffers = input_buffers(cfg.feature_set)
         self.multiscale = cfg.multiscale
         self.alignment = 2 ** (cfg.scales - 1) * self.nets[0].body.alignment
         radius = self.nets[0].radius
@@ -68,7 +70,7 @@ class DenoisingNet(nn.Module):
 
     def pyramid(self, buffers: Buffers) -> list[dict[str, torch.Tensor]]:
         """Buffers at every scale, finest first."""
-        levels = [{k: buffers[k] for k in INPUT_BUFFERS}]
+        levels = [{k: buffers[k] for k in self.input_buffers}]
         for _ in range(len(self.nets) - 1):
             levels.append({k: downsample(v, variance=k.endswith("_var")) for k, v in levels[-1].items()})
         return levels
@@ -82,7 +84,7 @@ class DenoisingNet(nn.Module):
         a = self.alignment
         pad = (0, -w % a, 0, -h % a)
         levels = self.pyramid({k: F.pad(buffers[k], pad, mode="replicate") if any(pad) else buffers[k]
-                               for k in INPUT_BUFFERS})
+                               for k in self.input_buffers})
         if self.multiscale == "sequential":
             out = self.nets[-1](levels[-1])
             for net, fine, coarse in zip(self.nets[-2::-1], levels[-2::-1], levels[:0:-1]):

@@ -88,7 +88,7 @@ def test_training_flow_stops_early_on_the_validation_items(e2e):
     from pipeline.flows.training import train_model
 
     cfg, out = e2e
-    wild = cfg.training.model_copy(update={"steps": 60, "learning_rate": 3.0, "loss": "mse", "validate_every": 1,
+    wild = cfg.training.model_copy(update={"steps": 60, "learning_rate": 1.0, "loss": "mse", "validate_every": 1,
                                            "early_stopping_patience": 2})
     other = cfg.model_copy(update={"name": "early", "training": wild})
     model = train_model(other, patch_store=out["patches"], store_path=out["store"])

@@ -116,7 +116,7 @@ def test_finetuning_phase_and_validation_with_early_stopping(synthetic_store, ti
     model = torch.load(result, weights_only=True)["state_dict"]
     assert all(torch.equal(model[k], best["state_dict"][k]) for k in model)
     assert log["best"]["relmse"] == min(v["relmse"] for v in log["validations"])
-    wild = tiny_cfg.model_copy(update={"steps": 40, "learning_rate": 3.0, "loss": "mse", "validate_every": 1,
+    wild = tiny_cfg.model_copy(update={"steps": 40, "learning_rate": 1.0, "loss": "mse", "validate_every": 1,
                                        "early_stopping_patience": 2})
     train(synthetic_store, wild, str(tmp_path / "es"), validation=held_out[:1])
     log = json.load(open(tmp_path / "es" / "loss.json"))
