@@ -17,7 +17,7 @@ from pipeline.scenes.environment import perturbed_env, write_env
 from pipeline.scenes.errors import SceneError
 from pipeline.scenes.materials import slot_state
 from pipeline.scenes.mitsuba import SceneInfo, look_at, scene_info
-from pipeline.scenes.slots import write_slot
+from pipeline.scenes.slots import read_slot, write_slot
 from schemas.perturbation import LightSample, Perturbation, TransformSample
 
 #: Radiance parameter of each emitter dict type.
@@ -109,9 +109,15 @@ def _environment(params, info: SceneInfo, p: Perturbation) -> None:
 
 
 def _materials(params, info: SceneInfo, p: Perturbation) -> None:
+    """Slots of ``p`` get their family's state; slots changed before and not now get back the
+    stage's state, read from the scene before its first change (so no copy of the stage's
+    textures is kept for slots that are never perturbed)."""
     for slot in sorted(info.changed_slots | set(p.materials)):
+        material = info.conv.scene_dict[slot]
+        if slot not in info.slot_states:
+            info.slot_states[slot] = read_slot(params, slot, material)
         state = slot_state(p.materials[slot]) if slot in p.materials else info.slot_states[slot]
-        write_slot(params, slot, info.conv.scene_dict[slot], state)
+        write_slot(params, slot, material, state)
     info.changed_slots = set(p.materials)
 
 

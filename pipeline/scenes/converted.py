@@ -27,7 +27,7 @@ class TextureRef:
     scale: tuple[float, ...] = (1.0, 1.0, 1.0)
     bias: tuple[float, ...] = (0.0, 0.0, 0.0)
     uv_transform: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    max_size: int = 2048
+    max_size: int = 1024
 
 
 @dataclass(frozen=True)

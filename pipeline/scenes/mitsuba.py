@@ -46,12 +46,13 @@ REGISTRY_SIZE = 32
 @dataclass(eq=False)
 class SceneInfo:
     """What ``apply_perturbation`` needs about a built scene: the conversion, the base state of
-    every slot and of the environment, snapshots of emitter parameters it changed (numpy), and
-    which slots / prims / lights it left away from their base state."""
+    the environment, of each slot it changed (read back before the first change) and snapshots
+    of emitter parameters it changed (numpy), and which slots / prims / lights it left away from
+    their base state."""
 
     conv: ConvertedScene
-    slot_states: dict[str, SlotState]
     env: EnvState | None
+    slot_states: dict[str, SlotState] = field(default_factory=dict)
     base: dict[str, np.ndarray] = field(default_factory=dict)
     changed_slots: set[str] = field(default_factory=set)
     moved: set[str] = field(default_factory=set)
@@ -129,11 +130,13 @@ def _emitter(value: dict) -> dict:
     return {k: mi.ScalarTransform4f(v) if isinstance(v, np.ndarray) else v for k, v in value.items()}
 
 
-def mitsuba_dict(conv: ConvertedScene, states: dict[str, SlotState], env: EnvState | None) -> dict:
-    """Scene dict with fresh Mitsuba objects (slot BSDFs first, then shape groups, shapes,
-    emitters and the environment); every call gives objects that no other scene shares."""
+def mitsuba_dict(conv: ConvertedScene, env: EnvState | None) -> dict:
+    """Scene dict with fresh Mitsuba objects (slot BSDFs in their stage state first, then shape
+    groups, shapes, emitters and the environment); every call gives objects that no other scene
+    shares. Each slot's textures are loaded, handed to Mitsuba and dropped before the next."""
     _ensure_variant()
-    bsdfs = {slot: mi.load_dict(slot_bsdf(conv.scene_dict[slot], states[slot])) for slot in conv.slots}
+    bsdfs = {slot: mi.load_dict(slot_bsdf(conv.scene_dict[slot], base_state(conv.scene_dict[slot])))
+             for slot in conv.slots}
     d: dict = {"type": "scene", **bsdfs}
     for key, value in conv.scene_dict.items():
         if key in bsdfs:
@@ -162,10 +165,9 @@ def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict)
     the stage's film aspect is ``conv.camera.aspect``."""
     _ensure_variant()
     cam = conv.camera or framing_camera(conv)
-    states = {slot: base_state(conv.scene_dict[slot]) for slot in conv.slots}
     env_key = conv.environment_key()
     env = base_env(conv.scene_dict[env_key]) if env_key else None
-    d = mitsuba_dict(conv, states, env)
+    d = mitsuba_dict(conv, env)
     d["sensor"] = {
         "type": "perspective", "fov_axis": "x", "fov": cam.fov_deg,
         "to_world": look_at(cam.origin, cam.target, cam.up),
@@ -176,7 +178,7 @@ def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict)
     scene = mi.load_dict(d, optimize=False)
     token = f"mcdp-scene-{uuid.uuid4().hex}"
     scene.set_id(token)
-    _REGISTRY[token] = SceneInfo(conv, states, env)
+    _REGISTRY[token] = SceneInfo(conv, env)
     unpinned = [t for t, info in _REGISTRY.items() if not info.pinned]
     for old in unpinned[:max(0, len(unpinned) - REGISTRY_SIZE)]:
         del _REGISTRY[old]

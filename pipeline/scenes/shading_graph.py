@@ -120,7 +120,7 @@ class ShadingGraph:
     ``label``; ``max_texture_size`` is stamped on every texture found. ``uv_name`` is the first
     UV primvar a texture reads, ``color_name`` the first primvar read as a colour."""
 
-    def __init__(self, label: str, time: Usd.TimeCode, warnings: list[str], max_texture_size: int = 2048):
+    def __init__(self, label: str, time: Usd.TimeCode, warnings: list[str], max_texture_size: int):
         self.label, self.time, self.warnings, self.max_size = label, time, warnings, max_texture_size
         self.uv_name: str | None = None
 

@@ -141,3 +141,21 @@ def write_slot(params, slot: str, material: SlotMaterial, state: SlotState) -> N
     for name in ("spec_trans", "clearcoat", "clearcoat_gloss"):
         params[f"{prefix}.{name}.value"] = float(getattr(state, name))
     params[f"{prefix}.eta"] = float(state.eta)
+
+
+def read_slot(params, slot: str, material: SlotMaterial) -> SlotState:
+    """The state a slot holds now, read back from its traverse parameters (numpy copies): what
+    ``write_slot`` restores it to after a material family has replaced it."""
+    prefix = principled_prefix(slot, material)
+
+    def texture(key: str) -> Texture:
+        return np.array(params[f"{key}.data"], dtype=np.float32), np.array(params[f"{key}.to_uv"].matrix,
+                                                                             dtype=float)
+
+    return SlotState(
+        base_color=None if isinstance(material.base_color, PrimvarColor) else texture(f"{prefix}.base_color"),
+        roughness=texture(f"{prefix}.roughness"), metallic=texture(f"{prefix}.metallic"),
+        spec_trans=float(params[f"{prefix}.spec_trans.value"][0]), eta=float(params[f"{prefix}.eta"][0]),
+        clearcoat=float(params[f"{prefix}.clearcoat.value"][0]),
+        clearcoat_gloss=float(params[f"{prefix}.clearcoat_gloss.value"][0]),
+        normal=(texture(f"{_wrapped_prefix(slot, material)}.normalmap") if material.normal_map is not None else None))

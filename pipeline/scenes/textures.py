@@ -71,5 +71,9 @@ def load_texture(ref: TextureRef) -> np.ndarray:
     """(H, W, len(ref.channels)) float32 linear: ``scale * texel + bias`` per channel letter, at
     most ``ref.max_size`` texels on the longest side."""
     rgba = _rgba(ref.path, ref.color_space, ref.max_size)
-    picked = rgba[..., [_CHANNEL[c] for c in ref.channels]]
+    index = [_CHANNEL[c] for c in ref.channels]
+    contiguous = index == list(range(index[0], index[0] + len(index)))
+    picked = rgba[..., index[0]:index[0] + len(index)] if contiguous else rgba[..., index]
+    if all(v == 1.0 for v in ref.scale) and all(v == 0.0 for v in ref.bias):
+        return np.array(picked, dtype=np.float32)
     return picked * np.asarray(ref.scale, np.float32) + np.asarray(ref.bias, np.float32)

@@ -94,7 +94,7 @@ class _Converter:
         self.axes = axis_matrix(self.up_axis, self.mpu)
         self.xforms = UsdGeom.XformCache(self.time)
         self.warnings = warnings
-        self.lights = LightReader(self.time, self.up_axis, self.warnings)
+        self.lights = LightReader(self.time, self.up_axis, self.warnings, options.max_texture_size)
         self.skinned = skinned_meshes(stage, self.time, self.xforms, self.warnings)
         self.names = set(_RESERVED)
         # Slots are keyed by a provisional id (the material's path, or display_*/unbound) until

@@ -40,10 +40,11 @@ def nearest_rotation(linear: np.ndarray) -> np.ndarray:
 
 
 class LightReader:
-    """Converts the lights of one stage (``time``, stage ``up_axis``), collecting warnings."""
+    """Converts the lights of one stage (``time``, stage ``up_axis``; dome textures load at most
+    ``max_texture_size`` texels on a side), collecting warnings."""
 
-    def __init__(self, time: Usd.TimeCode, up_axis: str, warnings: list[str]):
-        self.time, self.up_axis, self.warnings = time, up_axis, warnings
+    def __init__(self, time: Usd.TimeCode, up_axis: str, warnings: list[str], max_texture_size: int):
+        self.time, self.up_axis, self.warnings, self.max_size = time, up_axis, warnings, max_texture_size
 
     def emission(self, prim: Usd.Prim, area_m2: float | None) -> np.ndarray:
         """Linear RGB emission of a light; divided by ``area_m2`` when it normalizes."""
@@ -136,6 +137,6 @@ class LightReader:
                 self.warnings.append(f"DomeLight {prim.GetPath()}: texture {asset.path!r} not "
                                      "found; constant colour used")
             else:
-                texture = TextureRef(path=asset.resolvedPath, color_space="auto")
+                texture = TextureRef(path=asset.resolvedPath, color_space="auto", max_size=self.max_size)
         return EnvironmentData(texture=texture, color=tuple(float(c) for c in color), scale=scale,
                                to_world=to_world)

@@ -190,9 +190,10 @@ def _materialx(graph: ShadingGraph, shader: UsdShade.Shader, node_id: str) -> Sl
 
 
 def convert_material(material: UsdShade.Material, time: Usd.TimeCode, warnings: list[str],
-                     max_texture_size: int = 2048) -> tuple[SlotMaterial | None, str | None]:
-    """(slot, UV primvar name its textures read or None). The slot is None when the material
-    has no surface this module understands (a warning says so)."""
+                     max_texture_size: int) -> tuple[SlotMaterial | None, str | None]:
+    """(slot, UV primvar name its textures read or None); textures load at most
+    ``max_texture_size`` texels on a side. The slot is None when the material has no surface
+    this module understands (a warning says so)."""
     label = f"material {material.GetPath()}"
     graph = ShadingGraph(label, time, warnings, max_texture_size)
     found = []
