@@ -342,7 +342,8 @@ class StageOptions(StrictModel):
     subdivision_level: int = Field(1, ge=0, le=4, description="refinement level of subdivision surfaces")
     subdivision_max_faces: int = Field(
         1_000_000, ge=1, description="most faces one refined mesh may have (its level is lowered to fit)")
-    max_texture_size: int = Field(2048, ge=16, le=16384, description="longest texture side kept (pixels)")
+    max_texture_size: int = Field(1024, ge=16, le=16384, description="longest texture side kept (pixels); "
+                                  "larger textures are downsampled on load")
 
 
 class PruningSpec(StrictModel):
