@@ -14,9 +14,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
+from pipeline.core.threads import configure_openmp
 from services.console import err, load_run_config, say
 from services.console import fail as _fail
 from services.console import load_spec as _load
+
+configure_openmp()  # before any command imports torch: OpenMP threads sleep when idle; workers inherit it
 
 app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
                   no_args_is_help=True, add_completion=False)

@@ -7,6 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.core.threads import configure_openmp
+
+configure_openmp()  # before anything imports torch: passive OpenMP waiting, as the CLI sets it
 REPO = Path(__file__).resolve().parents[1]
 _PREFECT_HOME = tempfile.mkdtemp(prefix="mcdp-prefect-")
 os.environ.setdefault("PREFECT_HOME", _PREFECT_HOME)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import torch
-import torch.nn.functional as tf
+from scipy.ndimage import gaussian_filter
 
 from pipeline.nfor.nlmeans import nlmeans_filter
 from pipeline.nfor.params import NlMeansParams
@@ -24,16 +24,10 @@ def _image(x: torch.Tensor) -> np.ndarray:
 
 
 def gaussian_denoise(color: np.ndarray, sigma: float) -> np.ndarray:
-    """Separable Gaussian blur of std ``sigma`` pixels (kernel radius ceil(3 sigma), edges
-    replicated)."""
+    """Gaussian blur of std ``sigma`` pixels over the two image axes (kernel radius ceil(3 sigma),
+    edges replicated), ``scipy.ndimage.gaussian_filter``; (H, W, C) float32 in and out."""
     radius = max(1, math.ceil(3 * sigma))
-    taps = torch.exp(-torch.arange(-radius, radius + 1, dtype=torch.float32) ** 2 / (2 * sigma * sigma))
-    taps = (taps / taps.sum()).repeat(3, 1, 1)  # (3, 1, 2r + 1), one per channel
-    with torch.no_grad():
-        x = tf.pad(_tensor(color), (radius, radius, radius, radius), mode="replicate")
-        x = tf.conv2d(x, taps[:, :, None, :], groups=3)
-        x = tf.conv2d(x, taps[:, :, :, None], groups=3)
-    return _image(x)
+    return gaussian_filter(np.asarray(color, dtype=np.float32), sigma, mode="nearest", radius=radius, axes=(0, 1))
 
 
 def nlmeans_denoise(color: np.ndarray, color_var: np.ndarray, params: NlMeansParams = NLMEANS_PARAMS,

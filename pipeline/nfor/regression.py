@@ -51,20 +51,25 @@ def _design_buffer(n: int, rows: int, w: int, window_radius: int, columns: int, 
     return z
 
 
-def _fit_batch(z: torch.Tensor, weights: torch.Tensor, d: int, ridge: float) -> tuple[torch.Tensor, SolveStats]:
+def _fit_batch(z: torch.Tensor, weights: torch.Tensor, d: int, ridge: float,
+               left: torch.Tensor) -> tuple[torch.Tensor, SolveStats]:
     """Weighted least squares of a batch of L windows of K pixels: ``z`` (L, d + c, K) the
     transposed designs (d regressors, then the c targets), ``weights`` (L, B, K) one row per
-    bandwidth. Returns, per window and bandwidth, its weighted reconstruction at every window
-    pixel and the weights themselves, (L, B, c + 1, K), and the solver's counts."""
+    bandwidth; ``left``: scratch of at least L B d K floats. Returns, per window and bandwidth,
+    its weighted reconstruction at every window pixel and the weights themselves,
+    (L, B, c + 1, K), and the solver's counts."""
     big_l, cols, big_k = z.shape
     b = weights.shape[1]
-    left = torch.mul(z[:, None, :d], weights[:, :, None]).view(big_l, b * d, big_k)  # (W X)^T per bandwidth
+    left = torch.mul(z[:, None, :d], weights[:, :, None], out=left[:big_l * b * d * big_k].view(big_l, b, d, big_k))
+    left = left.view(big_l, b * d, big_k)  # (W X)^T per bandwidth
     normal = (left @ z.transpose(1, 2)).view(big_l * b, d, cols)  # [X^T W X | X^T W Y]
     beta, stats = solve_normal_equations(normal[..., :d], normal[..., d:], ridge)
-    # [beta | e_0]^T (W X)^T: the reconstruction times w, and w itself (column 0 of X is 1)
-    pick = torch.zeros(big_l * b, d, 1, dtype=beta.dtype, device=beta.device)
-    pick[:, 0] = 1.0
-    out = torch.cat([beta, pick], dim=2).transpose(1, 2) @ left.view(big_l * b, d, big_k)
+    # [beta | e_0]^T (W X)^T: the reconstruction times w, and w itself (column 0 of X is 1); the
+    # small factor is made contiguous, which makes the batched product several times faster
+    coef = torch.zeros(big_l * b, cols - d + 1, d, dtype=beta.dtype, device=beta.device)
+    coef[:, :-1] = beta.transpose(1, 2)
+    coef[:, -1, 0] = 1.0
+    out = coef @ left.view(big_l * b, d, big_k)
     return out.view(big_l, b, cols - d + 1, big_k), stats
 
 
@@ -103,6 +108,7 @@ def _regress_block(acc: torch.Tensor, values: torch.Tensor, centre: torch.Tensor
     rows = max(1, min(h, BATCH_FLOATS // (n * w * big_k * cols)))
     z = _design_buffer(n, rows, w, side // 2, cols, values)
     scatter_buffer = _scatter_buffer(n, nb, c1, rows, w, side, values)
+    left = torch.empty(n * rows * w * nb * (cols - c1 + 1) * big_k, dtype=values.dtype, device=values.device)
     stats = SolveStats()
     for y0 in range(0, h, rows):
         y1 = min(h, y0 + rows)
@@ -110,7 +116,7 @@ def _regress_block(acc: torch.Tensor, values: torch.Tensor, centre: torch.Tensor
         torch.sub(values[:, y0:y1], centre[:, y0:y1], out=zb[:, :, :, 3:])  # f(q) - f(p), colour(q)
         batch = n * (y1 - y0) * w
         fitted, s = _fit_batch(zb.reshape(batch, cols, big_k), weights[:, y0:y1].reshape(batch, nb, big_k),
-                               cols - c1 + 1, ridge)
+                               cols - c1 + 1, ridge, left)
         stats += s
         _scatter(acc[..., y0:y1 + side - 1, :], fitted.view(n, y1 - y0, w, nb, c1, side, side), scatter_buffer)
     return stats

@@ -69,8 +69,8 @@ def test_nfor_on_a_real_rendered_item(tiny_store):
     from pipeline.store import DatasetStore
 
     store = DatasetStore(tiny_store)
-    errors = []  # (nfor, noisy) relMSE per validation item
-    for index in store.complete_items("validation"):
+    errors = []  # (nfor, noisy) relMSE per held-out item
+    for index in store.complete_items("validation") + store.complete_items("test"):
         item = store.read_item(index)
         low = item.ladder[0]  # 32x32 px: at higher spp the 256-spp reference's own noise dominates
         out = nfor(item.half("A", low), item.half("B", low), device="cpu")
