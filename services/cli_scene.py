@@ -44,8 +44,8 @@ def deep_problems(model) -> list[str]:
 
 
 def parse_variants(scene: str, root: Path | None, specs: list[str]) -> dict[str, dict[str, str]]:
-    """``--variant`` values (``set=name`` for every prim with that set, or ``/prim:set=name``)
-    -> stage.variants; exit 2 naming the bad value."""
+    """``--variant`` values (``set=name``: every prim whose set of that name offers that variant;
+    or ``/prim:set=name``) -> stage.variants; exit 2 naming the bad value."""
     from pipeline.scenes import SceneError
     from pipeline.scenes.loading import variant_set_owners
 
@@ -66,7 +66,11 @@ def parse_variants(scene: str, root: Path | None, specs: list[str]) -> dict[str,
                 _fail(str(exc))
         if name not in owners:
             _fail(f"--variant {spec!r}: no prim has a variant set {name!r}; sets: {sorted(owners) or 'none'}")
-        for path in owners[name]:
+        prims = [path for path, choices in owners[name].items() if value in choices]
+        if not prims:
+            offered = sorted({c for choices in owners[name].values() for c in choices})
+            _fail(f"--variant {spec!r}: no {name!r} variant set offers {value!r}; choices: {offered}")
+        for path in prims:
             variants.setdefault(path, {})[name] = value
     return variants
 

@@ -176,9 +176,10 @@ class ConvertedScene:
                 if isinstance(self.scene_dict[k], (dict, EnvironmentData))}
 
     def has_lights(self) -> bool:
-        """True when the scene emits light (lights, an environment or emissive meshes)."""
+        """True when the scene is lit: lights, an environment or meshes of constant emission
+        (textured emission, such as screens and signs, is not taken to light a scene)."""
         return bool(self.light_keys()) or any(
-            isinstance(v, MeshData) and self.scene_dict[v.slot].emission is not None
+            isinstance(v, MeshData) and isinstance(self.scene_dict[v.slot].emission, tuple)
             for v in self.scene_dict.values())
 
     def environment_key(self) -> str | None:

@@ -35,7 +35,8 @@ def with_default_sky(conv: ConvertedScene) -> ConvertedScene:
     if conv.has_lights():
         return conv
     sky = EnvironmentData(texture=None, color=DEFAULT_SKY, scale=1.0, to_world=np.eye(4))
-    warning = ("no lights and no emissive materials in the stage: lit by a uniform default sky of "
+    warning = ("no lights and no emissive materials (other than textured ones) in the stage: lit by a uniform "
+               "default sky of "
                f"radiance {DEFAULT_SKY[0]:g} (add lights or a DomeLight to the stage, or give the space an "
                "environment to vary it)")
     return replace(conv, scene_dict={**conv.scene_dict, DEFAULT_SKY_KEY: sky},
@@ -83,12 +84,13 @@ def load_space_scene(space: PerturbationSpace) -> ConvertedScene:
     return load_scene(space.scene, root=space.scene_root, options=space.stage)
 
 
-def variant_set_owners(ref: str, root: str | Path | None = None) -> dict[str, list[str]]:
-    """Variant set name -> the prims that have it (default selections composed), sorted."""
+def variant_set_owners(ref: str, root: str | Path | None = None) -> dict[str, dict[str, list[str]]]:
+    """Variant set name -> prim that has it -> its variants (default selections composed)."""
     path, root_dir = scene_file(ref, root)
     stage = open_stage(path, root_dir).stage
-    owners: dict[str, list[str]] = {}
+    owners: dict[str, dict[str, list[str]]] = {}
     for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
-        for name in prim.GetVariantSets().GetNames() if prim.HasVariantSets() else []:
-            owners.setdefault(name, []).append(str(prim.GetPath()))
+        sets = prim.GetVariantSets()
+        for name in sets.GetNames() if prim.HasVariantSets() else []:
+            owners.setdefault(name, {})[str(prim.GetPath())] = list(sets.GetVariantSet(name).GetVariantNames())
     return owners

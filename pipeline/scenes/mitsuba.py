@@ -36,7 +36,7 @@ from pipeline.scenes.converted import (
 )
 from pipeline.scenes.environment import EnvState, base_env, envmap_dict
 from pipeline.scenes.errors import SceneError
-from pipeline.scenes.framing import framing_camera
+from pipeline.scenes.framing import framing_camera, scene_bounds
 from pipeline.scenes.slots import COLOR_ATTRIBUTE, SlotState, base_state, slot_bsdf
 from pipeline.scenes.textures import load_texture
 
@@ -157,9 +157,16 @@ def mitsuba_dict(conv: ConvertedScene, env: EnvState | None) -> dict:
     return d
 
 
+def near_clip(conv: ConvertedScene) -> float:
+    """Sensor near-clip distance (metres): Mitsuba's 1 cm, less for scenes a few cm across."""
+    bounds = scene_bounds(conv)
+    size = float(np.linalg.norm(bounds[1] - bounds[0])) if bounds is not None else 1.0
+    return float(np.clip(1e-3 * size, 1e-6, 1e-2))
+
+
 def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict) -> mi.Scene:
     """Mitsuba scene: the converted content, a perspective sensor named ``sensor`` (the stage
-    camera, else a camera framing the scene; horizontal fov), an hdrfilm of ``width`` x
+    camera, else a camera framing the scene; horizontal fov; ``near_clip``), an hdrfilm of ``width`` x
     ``height`` pixels with a box filter, an independent sampler and ``integrator``. Loaded with
     optimize=False and registered for ``apply_perturbation``. The caller picks the film size;
     the stage's film aspect is ``conv.camera.aspect``."""
@@ -169,7 +176,7 @@ def build_scene(conv: ConvertedScene, width: int, height: int, integrator: dict)
     env = base_env(conv.scene_dict[env_key]) if env_key else None
     d = mitsuba_dict(conv, env)
     d["sensor"] = {
-        "type": "perspective", "fov_axis": "x", "fov": cam.fov_deg,
+        "type": "perspective", "fov_axis": "x", "fov": cam.fov_deg, "near_clip": near_clip(conv),
         "to_world": look_at(cam.origin, cam.target, cam.up),
         "film": {"type": "hdrfilm", "width": width, "height": height,
                  "rfilter": {"type": "box"}, "pixel_format": "rgb"},

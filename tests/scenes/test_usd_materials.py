@@ -203,7 +203,7 @@ def test_emissive_texture_glows_and_constant_opacity_is_glass(tmp_path):
         "opacity", Sdf.ValueTypeNames.Float).Set(0.2)
     bind(st_quad(stage, "/World/Pane", half=0.01, z=-1.0), pane)
     conv = convert_stage(stage)
-    assert isinstance(conv.scene_dict["sign"].emission, TextureRef) and conv.has_lights()
+    assert isinstance(conv.scene_dict["sign"].emission, TextureRef) and not conv.has_lights()  # a sign lights nothing
     assert conv.scene_dict["pane"].spec_trans == pytest.approx(0.8) and not conv.scene_dict["pane"].masked()
     img = np.array(mi.render(build_scene(conv, 8, 8, {"type": "path", "max_depth": 2}), spp=4))[..., :3]
     assert img[:, :3].mean() > 0.9 and img[:, 5:].max() < 0.01
