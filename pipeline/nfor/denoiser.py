@@ -13,6 +13,7 @@ from pipeline.nfor.prefilter import prefilter_features
 from pipeline.nfor.second_pass import second_pass
 from pipeline.nfor.selection import bandwidth_candidates, blend, mse_estimate, selection_map
 from pipeline.nfor.solve import SolveStats
+from pipeline.nfor.workers import tile_workers
 
 
 @dataclass
@@ -44,7 +45,9 @@ def nfor(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], params: N
          device: str | torch.device | None = None) -> NforResult:
     """Denoise from two independent half buffers (``Item.half`` dicts: name -> (H, W, C) float32,
     colour, albedo, normal, depth, visibility and each ``_var``, the variance of that half's
-    pixel mean). ``device``: torch device (default CUDA when available, else CPU)."""
+    pixel mean). ``device``: torch device (default CUDA when available, else CPU). On the CPU the
+    image's blocks go to ``torch.get_num_threads()`` worker threads, each running torch with one
+    thread (``workers.tile_workers``: torch's thread count is 1 while this runs, then restored)."""
     params = params or NforParams()
     dev = _device(device)
     seconds: dict[str, float] = {}
@@ -59,7 +62,7 @@ def nfor(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], params: N
         seconds[step] = round(now - clock, 4)
         clock = now
 
-    with torch.no_grad():
+    with torch.no_grad(), tile_workers(torch.get_num_threads() if dev.type == "cpu" else 1):
         pair = to_pair(half_a, half_b, dev)
         features = prefilter_features(pair, params)
         lap("prefilter")

@@ -14,6 +14,7 @@ import torch.nn.functional as tf
 
 from pipeline.nfor.params import NlMeansParams
 from pipeline.nfor.tiles import box_sum, pad, replicate_pad, tiles, window_view
+from pipeline.nfor.workers import map_blocks
 
 EPSILON = 1e-7  # keeps the distance finite where both variances are 0
 DISTANCE_CLAMP = 1e4  # per-pixel squared distances (at k = 1) are clamped to this: no inf, no NaN
@@ -118,7 +119,7 @@ def nlmeans_filter(image: torch.Tensor, guide: torch.Tensor, var: torch.Tensor, 
     """NL-means filter of ``image`` (N, M C, H, W): M images of C channels, each channel c filtered
     with the weights of guide channel c (``guide``/``var``: (N, C, H, W)), or, with ``joint``,
     all with the minimum over the guide channels' weights. Returns (N, M C, H, W); blocks of
-    ``tile`` pixels bound the memory."""
+    ``tile`` pixels bound the memory (and go to ``workers.map_blocks``)."""
     r, f = params.window_radius, params.patch_radius
     halo = r + f
     n, channels, height, width = image.shape
@@ -130,13 +131,20 @@ def nlmeans_filter(image: torch.Tensor, guide: torch.Tensor, var: torch.Tensor, 
     m = pad(torch.ones_like(guide[:1, :1]), halo)
     x = pad(image, r).view(n, groups, c, height + 2 * r, width + 2 * r)
     out = torch.empty_like(image).view(n, groups, c, height, width)
-    for y0, y1, x0, x1 in tiles(height, width, tile):
+
+    def filter_part(job: tuple[tuple[int, int, int, int], slice]) -> None:
+        (y0, y1, x0, x1), part = job
         region = (..., slice(y0, y1 + 2 * halo), slice(x0, x1 + 2 * halo))
         xq = window_view(x[..., y0:y1 + 2 * r, x0:x1 + 2 * r], r)  # (N, M, C, S, S, h, w)
+        out[:, :, part, y0:y1, x0:x1] = _filter_block(xq[:, :, part], g[region][:, part], v[region][:, part],
+                                                      m[region], r, f, params.k, joint)
+
+    jobs = []
+    for block in tiles(height, width, tile):
+        y0, y1, x0, x1 = block
         # independent channels go a few at a time, so that a row of window offsets fits a chunk
         step = c if joint else max(1, CHUNK_FLOATS // (n * (2 * r + 1) * (y1 - y0 + 2 * f) * (x1 - x0 + 2 * f)))
-        for c0 in range(0, c, step):
-            part = slice(c0, min(c, c0 + step))
-            out[:, :, part, y0:y1, x0:x1] = _filter_block(xq[:, :, part], g[region][:, part], v[region][:, part],
-                                                          m[region], r, f, params.k, joint)
+        jobs += [(block, slice(c0, min(c, c0 + step))) for c0 in range(0, c, step)]
+    for _ in map_blocks(filter_part, jobs):
+        pass
     return out.view(n, channels, height, width)

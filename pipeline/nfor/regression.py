@@ -16,6 +16,7 @@ import torch.nn.functional as tf
 from pipeline.nfor.nlmeans import weight_chunks
 from pipeline.nfor.solve import SolveStats, solve_normal_equations
 from pipeline.nfor.tiles import pad, replicate_pad, tiles, window_view
+from pipeline.nfor.workers import map_blocks
 
 #: Pixel rows per batch of windows are chosen so that a batch's design holds about this many floats.
 BATCH_FLOATS = 1 << 20
@@ -142,11 +143,17 @@ def collaborative_regression(image: torch.Tensor, guide: torch.Tensor, guide_var
     centre = torch.cat([features, torch.zeros_like(image)], dim=1).permute(0, 2, 3, 1)[..., None, None]
     acc = torch.zeros(len(bandwidths), n, c + 1, height + 2 * r, width + 2 * r, dtype=image.dtype,
                       device=image.device)
-    stats = SolveStats()
-    for y0, y1, x0, x1 in tiles(height, width, tile):
+
+    def regress(block: tuple[int, int, int, int]) -> tuple[tuple[int, int, int, int], torch.Tensor, SolveStats]:
+        y0, y1, x0, x1 = block
         region = (..., slice(y0, y1 + 2 * halo), slice(x0, x1 + 2 * halo))
         weights = _block_weights(g[region], v[region], m[region], r, patch_radius, bandwidths)
-        stats += _regress_block(acc[..., y0:y1 + 2 * r, x0:x1 + 2 * r], values[:, y0:y1, x0:x1],
-                                centre[:, y0:y1, x0:x1], weights, ridge)
+        part = acc.new_zeros(*acc.shape[:3], y1 - y0 + 2 * r, x1 - x0 + 2 * r)  # blocks overlap by 2R
+        return block, part, _regress_block(part, values[:, y0:y1, x0:x1], centre[:, y0:y1, x0:x1], weights, ridge)
+
+    stats = SolveStats()
+    for (y0, y1, x0, x1), part, s in map_blocks(regress, tiles(height, width, tile)):
+        acc[..., y0:y1 + 2 * r, x0:x1 + 2 * r] += part
+        stats += s
     core = (..., slice(r, r + height), slice(r, r + width))
     return [a[core][:, :c] / a[core][:, c:] for a in acc], stats

@@ -42,9 +42,24 @@ def test_prefilter_denoises_a_feature_and_keeps_its_edge():
 
 def test_prefilter_of_a_half_is_guided_by_the_other_half_only():
     a, b, _ = step_edge(16)
-    base = prefilter_features(_pair(a, b), PARAMS)
-    a2 = dict(a, albedo_var=a["albedo_var"] + 0.3)  # A's own variance: ignored when filtering A
-    assert torch.equal(prefilter_features(_pair(a2, b), PARAMS)[0], base[0])
+    rng = np.random.default_rng(6)
+    noise = [rng.normal(0, 0.05, a["albedo"].shape).astype(np.float32) for _ in range(2)]
+
+    def filtered_a(albedo):  # A's own values change; its weights come from B's features alone
+        return prefilter_features(_pair(dict(a, albedo=albedo), b), PARAMS)[0, :3]
+
+    x, y = (filtered_a(a["albedo"] + n) for n in noise)
+    both = filtered_a(a["albedo"] + noise[0] + noise[1])
+    torch.testing.assert_close(both + filtered_a(a["albedo"]), x + y, rtol=1e-5, atol=1e-6)  # linear in A
+
+
+def test_both_halves_get_the_average_of_their_variance_estimates():
+    a, b, _ = step_edge(8)
+    b = dict(b, color_var=b["color_var"] * 3.0)
+    pair = _pair(a, b)
+    expect = torch.from_numpy(2.0 * a["color_var"]).permute(2, 0, 1)
+    for row in pair.color_var:
+        torch.testing.assert_close(row, expect)
 
 
 def test_candidates_wider_bandwidth_smooths_more():

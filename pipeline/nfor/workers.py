@@ -1,0 +1,49 @@
+"""NFOR's blocks on worker threads.
+
+Every NL-means and regression block is independent, so a pool of threads, each running torch
+single-threaded, takes them one at a time: a thread slowed by another process on its core simply
+takes fewer blocks. torch's own intra-op threads instead split each (small) op evenly and wait for
+the slowest, so two of them on a CPU where another process holds a core run no faster than one.
+torch releases the GIL inside its ops, so the threads overlap.
+"""
+from __future__ import annotations
+
+import contextlib
+import contextvars
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from typing import TypeVar
+
+import torch
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+_POOL: contextvars.ContextVar[ThreadPoolExecutor | None] = contextvars.ContextVar("nfor_tile_pool", default=None)
+
+
+@contextlib.contextmanager
+def tile_workers(threads: int) -> Iterator[None]:
+    """Inside the block, ``map_blocks`` runs on ``threads`` worker threads (``threads`` <= 1:
+    inline); torch's intra-op threads are 1 meanwhile (a process-wide setting), then restored."""
+    if threads <= 1:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with ThreadPoolExecutor(threads, thread_name_prefix="nfor-block") as pool:
+            token = _POOL.set(pool)
+            try:
+                yield
+            finally:
+                _POOL.reset(token)
+    finally:
+        torch.set_num_threads(before)
+
+
+def map_blocks(fn: Callable[[T], R], jobs: Iterable[T]) -> Iterator[R]:
+    """``fn`` over ``jobs`` on the workers of the enclosing ``tile_workers`` (else here, in
+    order); results come back in ``jobs`` order."""
+    pool = _POOL.get()
+    return map(fn, jobs) if pool is None else pool.map(fn, jobs)
