@@ -21,6 +21,7 @@ from functools import partial
 import numpy as np
 import pyoidn
 
+from pipeline.core.threads import cpu_threads
 from pipeline.evaluate.methods import Buffers, Method
 from pipeline.evaluate.names import OIDN_INPUTS as AUX_MODES
 from pipeline.evaluate.names import OIDN_QUALITIES as QUALITIES
@@ -40,10 +41,12 @@ def _rgb(img: np.ndarray) -> np.ndarray:
 
 
 def _device(threads: int) -> pyoidn.Device:
+    """The CPU device of ``threads`` threads (0: ``cpu_threads()``), not pinned to cores: pinned
+    threads cannot leave a core that another process holds."""
     if threads not in _DEVICES:
         dev = pyoidn.Device(pyoidn.OIDN_DEVICE_TYPE_CPU)
-        if threads:
-            dev.set_int("numThreads", threads)
+        dev.set_int("numThreads", threads or cpu_threads())
+        dev.set_bool("setAffinity", False)
         dev.commit()
         _raise_on_error(dev, "device creation")
         _DEVICES[threads] = dev
@@ -59,7 +62,8 @@ def _raise_on_error(dev: pyoidn.Device, what: str) -> None:
 def run_filter(images: dict[str, np.ndarray], quality: str, threads: int = 0, **flags: bool) -> np.ndarray:
     """OIDN's RT filter on ``images`` (slot 'color' | 'albedo' | 'normal' -> (H, W, 3) float32;
     albedo or normal alone prefilters that buffer) with bool ``flags`` ('hdr', 'cleanAux'), on
-    a CPU device with ``threads`` worker threads (0: OIDN's choice). Returns a new (H, W, 3)."""
+    a CPU device with ``threads`` worker threads (0: ``pipeline.core.threads.cpu_threads()``).
+    Returns a new (H, W, 3)."""
     images = {slot: _rgb(img) for slot, img in images.items()}
     out = np.empty_like(next(iter(images.values())))
     with _LOCK:
