@@ -36,24 +36,27 @@ def main() -> None:
     variant = select_variant()
     import mitsuba as mi
 
-    from pipeline.dataset import open_store
+    from pipeline.dataset import PlannedItem, open_store
     from pipeline.dataset.build import render_item
     from pipeline.perturb import sample_perturbation
     from pipeline.scenes import apply_perturbation, build_scene, load_scene
     from schemas.io import load
+    from schemas.render import ReferenceSettings
 
     cfg = load(Path(__file__).resolve().parents[1] / "configs" / "quickstart.yaml").dataset
     cfg.render.width = cfg.render.height = args.size
     cfg.render.reference_spp = 2
+    cfg.render.reference = ReferenceSettings(kind="path_traced", rel_mse_threshold=None)
     items, rounds = (4, 3) if args.quick else (8, 5)
-    cfg.train_count, cfg.validation_count = items * (rounds + 1), 1
+    entry = cfg.spaces[0]
+    entry.train_count, entry.validation_count, entry.test_count = items * (rounds + 1), 0, 0
     spp_total = 2 * cfg.render.spp_ladder[-1]
     base_samples = items * spp_total * args.size * args.size
     ours_samples = items * (spp_total + cfg.render.reference_spp) * args.size * args.size
 
-    base_scene = build_scene(load_scene(cfg.space.scene), args.size, args.size,
+    base_scene = build_scene(load_scene(entry.space.scene), args.size, args.size,
                              {"type": "path", "max_depth": cfg.render.max_depth})
-    perts = [sample_perturbation(cfg.space, i) for i in range(items)]
+    perts = [sample_perturbation(entry.space, i) for i in range(items)]
 
     def baseline_round() -> float:
         t = time.perf_counter()
@@ -68,7 +71,8 @@ def main() -> None:
         def ours_round(r: int) -> float:
             t = time.perf_counter()
             with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(lambda i: render_item(store.path, cfg, r * items + i, "train"), range(items)))
+                list(pool.map(lambda i: render_item(store.path, cfg, PlannedItem(r * items + i, "train", 0,
+                                                                                 r * items + i)), range(items)))
             return time.perf_counter() - t
 
         ours_round(rounds)  # warm-up: kernels compiled and cached

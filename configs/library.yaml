@@ -7,12 +7,12 @@ name: library
 work_dir: ../runs
 dataset:
   spaces:
-    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 2, test_count: 4}
-    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 2, test_count: 4}
-    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 2, test_count: 4}
-    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 2, test_count: 4}
-    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 2, test_count: 4}
-    - {space: perturbations/reading_room.yaml, train_count: 0, validation_count: 0, test_count: 6}
+    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/reading_room.yaml, train_count: 0, validation_count: 0, test_count: 4}
   render:
     width: 128
     height: 128
@@ -21,7 +21,7 @@ dataset:
     reference:
       kind: nfor                # training items: NFOR of two fresh halves at 2x the top rung
       rel_mse_threshold: 5.0e-4 # validation and test items: path traced until this estimated relMSE
-      max_spp: 8192
+      max_spp: 4096           # the glass caustics stay above the threshold there (recorded per item)
 patches:
   size: 64
   per_item: 8

@@ -26,24 +26,25 @@ FEATURE_OPTIONS = ("albedo", "normal", "depth", "visibility")
 EXIT_NONFINITE_OUTPUT = 3
 
 
-def _layers(path: Path, option: str) -> dict:
+def _layers(path: Path, option: str, layer: str) -> dict:
+    """The layers of the EXR at ``path``; a plain RGB(A) image is read as ``layer``."""
     from pipeline.export.exr import read_exr
 
     if not path.is_file():
         fail(f"{option}: no such file: {path}")
     try:
-        return read_exr(str(path))
+        return read_exr(str(path), bare_layer=layer if layer in ("color", "albedo", "normal") else None)
     except (OSError, ValueError) as exc:
         fail(f"{option}: cannot read {path} as an EXR: {exc}")
 
 
 def gather_buffers(color: Path, features: dict[str, Path | None]) -> dict:
     """Buffers name -> (H, W, C) from the colour file and the per-feature files."""
-    buffers = _layers(color, "--color")
+    buffers = _layers(color, "--color", "color")
     for name, path in features.items():
         if path is None:
             continue
-        layers = _layers(path, f"--{name}")
+        layers = _layers(path, f"--{name}", name)
         found = {k: v for k, v in layers.items() if k in (name, f"{name}_var")}
         if name not in found:
             fail(f"--{name}: {path} has no {name!r} layer (layers: {sorted(layers)})")
@@ -56,10 +57,14 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def denoise(
-        model: Path = typer.Option(..., "--model", help="checkpoint (last.pt or best.pt of a training run)"),
-        color: Path = typer.Option(..., "--color", help="EXR with the color layer (and color_var, or all layers)"),
-        albedo: Path | None = typer.Option(None, "--albedo", help="EXR with layers albedo, albedo_var"),
-        normal: Path | None = typer.Option(None, "--normal", help="EXR with layers normal, normal_var"),
+        model: Path | None = typer.Option(None, "--model", help="checkpoint (default: the shipped library model "
+                                                                "for the layers given: models/)"),
+        color: Path = typer.Option(..., "--color", help="EXR: a plain RGB(A) render, or the color layer (and "
+                                                        "color_var, or every layer: `mcdp export`)"),
+        albedo: Path | None = typer.Option(None, "--albedo", help="EXR: a plain RGB albedo AOV, or layers albedo "
+                                                                  "(, albedo_var)"),
+        normal: Path | None = typer.Option(None, "--normal", help="EXR: a plain RGB/XYZ normal AOV, or layers "
+                                                                  "normal (, normal_var)"),
         depth: Path | None = typer.Option(None, "--depth", help="EXR with layer depth"),
         visibility: Path | None = typer.Option(None, "--visibility", help="EXR with layers visibility, visibility_var"),
         out: Path = typer.Option(..., "--out", help="denoised EXR to write"),
@@ -69,26 +74,38 @@ def register(app: typer.Typer) -> None:
                                             help="largest share of input pixels with NaN/Inf values (zeroed "
                                                  "before denoising) that is accepted; above it exit 2"),
     ) -> None:
-        """Denoise an image of any resolution with a trained model, tile by tile."""
+        """Denoise an image of any resolution with a trained model, tile by tile. Without --model
+        the shipped library model for the layers given is used: every pipeline buffer with
+        variances (`mcdp export` files) -> the full model; colour + albedo + normal (what any
+        renderer writes) -> the albedo_normal model."""
         from pipeline.export.exr import read_exr_attrs, write_exr
         from pipeline.train.checkpoint import check_buffers, load_denoiser, nonfinite_pixels
+        from pipeline.train.shipped import feature_set_for, needed_layers, shipped_model
 
         buffers = gather_buffers(color, dict(zip(FEATURE_OPTIONS, (albedo, normal, depth, visibility))))
-        try:
-            h, w = check_buffers(buffers)
-        except ValueError as exc:
-            fail(f"--color: {exc}; pass the missing layers with --albedo/--normal/--depth/--visibility or a full "
-                 "multi-layer EXR from `mcdp export`")
-        bad = nonfinite_pixels(buffers)
-        if bad > max_nonfinite * h * w:
-            fail(f"--color: {bad} of {h * w} input pixels ({bad / (h * w):.1%}) hold NaN or infinite values, more "
-                 f"than --max-nonfinite {max_nonfinite:g}; fix the render or raise --max-nonfinite")
+        if model is None:
+            feature_set = feature_set_for(buffers)
+            if feature_set is None:
+                fail(f"--color: got layers {', '.join(sorted(buffers))}; the shipped models need {needed_layers()}: "
+                     "pass --albedo and --normal (or --model)")
+            model = shipped_model(feature_set)
         if not model.is_file():
             fail(f"--model: no such checkpoint: {model}")
         try:
             denoiser = load_denoiser(str(model), device)
         except ValueError as exc:
             fail(f"--model: cannot use {model}: {exc}")
+        names = denoiser.model.input_buffers
+        try:
+            h, w = check_buffers(buffers, names)
+        except ValueError as exc:
+            fail(f"--color: {exc} for model {model.name} ({denoiser.cfg.feature_set}); pass the missing layers with "
+                 "--albedo/--normal/--depth/--visibility or a full multi-layer EXR from `mcdp export`")
+        buffers = {k: buffers[k] for k in names}
+        bad = nonfinite_pixels(buffers)
+        if bad > max_nonfinite * h * w:
+            fail(f"--color: {bad} of {h * w} input pixels ({bad / (h * w):.1%}) hold NaN or infinite values, more "
+                 f"than --max-nonfinite {max_nonfinite:g}; fix the render or raise --max-nonfinite")
         start = time.perf_counter()
         result = denoiser.denoise(buffers, tile=tile)
         seconds = time.perf_counter() - start
@@ -99,7 +116,9 @@ def register(app: typer.Typer) -> None:
                  EXIT_NONFINITE_OUTPUT)
         out.parent.mkdir(parents=True, exist_ok=True)
         write_exr(str(out), {"color": result}, {**read_exr_attrs(str(color)), "half": "denoised"})
-        say("denoised", "green", f"{w}x{h} in {seconds:.2f} s -> {out}"
+        say("denoised", "green", f"{w}x{h} in {seconds:.2f} s with {model.name} (inputs: "
+            f"{denoiser.cfg.feature_set}: {', '.join(names)}) -> {out}"
             + (f" ({bad} non-finite input pixels zeroed)" if bad else ""))
         print(json.dumps({"out": str(out), "width": w, "height": h, "seconds": round(seconds, 4),
-                          "model": str(model), "steps": denoiser.steps, "nonfinite_input_pixels": bad}))
+                          "model": str(model), "feature_set": denoiser.cfg.feature_set, "steps": denoiser.steps,
+                          "nonfinite_input_pixels": bad}))

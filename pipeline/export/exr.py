@@ -88,10 +88,16 @@ def _header(path: str) -> dict:
     return header
 
 
-def read_exr(path: str) -> dict[str, np.ndarray]:
+#: Channel sets of an EXR without layer names (any renderer's RGB(A) output), in layer order.
+BARE_CHANNELS = (("R", "G", "B"), ("X", "Y", "Z"))
+
+
+def read_exr(path: str, bare_layer: str | None = None) -> dict[str, np.ndarray]:
     """Read a file written by ``write_exr``: layer name -> (H, W, C) float32, channels in
-    ``CHANNEL_SUFFIXES`` order. The header is checked first (``MAX_PIXELS``, ``MAX_CHANNELS``,
-    one flat part); any malformed file is a ValueError naming the path."""
+    ``CHANNEL_SUFFIXES`` order. With ``bare_layer`` (a three-channel layer, e.g. 'albedo'), a plain
+    R, G, B(, A) or X, Y, Z image, as any renderer writes one, is read as that layer (alpha
+    dropped). The header is checked first (``MAX_PIXELS``, ``MAX_CHANNELS``, one flat part); any
+    malformed file is a ValueError naming the path."""
     _header(path)
     try:
         with OpenEXR.File(str(path), separate_channels=True) as f:
@@ -102,6 +108,13 @@ def read_exr(path: str) -> dict[str, np.ndarray]:
     for name, px in pixels.items():
         layer, _, suffix = name.rpartition(".")
         layers.setdefault(layer, {})[suffix] = px
+    if "" in layers and bare_layer is not None:
+        bare = layers.pop("")
+        order = next((c for c in BARE_CHANNELS if set(c) <= set(bare)), None)
+        if order is None:
+            raise ValueError(f"{path}: channels {sorted(bare)} without layer names; expected R, G, B (A optional) "
+                             f"for the {bare_layer} layer")
+        layers[bare_layer] = dict(zip(_suffixes(bare_layer), (bare[c] for c in order)))
     out = {}
     for layer, chans in layers.items():
         suffixes = _suffixes(layer)

@@ -41,7 +41,8 @@ _CACHE: OrderedDict[tuple, RenderScene] = OrderedDict()
 def scene_key(space: PerturbationSpace, render: RenderSettings) -> tuple:
     """What determines a render-ready scene: the scene, how its stage is opened, the film size
     and the path depth."""
-    return (space.scene, space.stage.model_dump_json(), render.width, render.height, render.max_depth)
+    return (space.scene, space.scene_root, space.stage.model_dump_json(), render.width, render.height,
+            render.max_depth)
 
 
 def render_scene(space: PerturbationSpace, render: RenderSettings) -> RenderScene:

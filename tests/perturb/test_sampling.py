@@ -6,19 +6,18 @@ from schemas.perturbation import Perturbation
 from schemas.spec import PerturbationSpace
 
 SPACE = PerturbationSpace.model_validate({
-    "scene": "living_room", "hotspots": [[0, 1, 0], [1, 1, 1]], "count": 20, "seed": 7,
+    "scene": "living_room", "hotspots": [[0, 1, 0], [1, 1, 1]], "seed": 7,
     "camera_boxes": [{"min": [0, 1, 0], "max": [1, 2, 1]}, {"min": [-2, 1, -2], "max": [-1, 2, -1], "weight": 3}],
     "fov_deg": {"min": 30, "max": 70},
     "materials": {"floor": {"choices": [{"family": "diffuse"}, {"family": "metal", "weight": 2}]}},
 })
 
 
-def test_sampling_is_order_and_count_independent():
+def test_sampling_is_order_independent():
     forward = [sample_perturbation(SPACE, i) for i in range(20)]
     backward = [sample_perturbation(SPACE, i) for i in reversed(range(20))][::-1]
     assert forward == backward
-    bigger = SPACE.model_copy(update={"count": 500})
-    assert [sample_perturbation(bigger, i) for i in range(20)] == forward
+    assert [sample_perturbation(SPACE, i) for i in (500, 3, 7)] == [sample_perturbation(SPACE, 500), *forward[3:8:4]]
 
 
 def test_samples_respect_the_space_and_differ_between_items():

@@ -19,7 +19,7 @@ def scene():
 
     select_variant()
     register()
-    space = load(REPO / "configs" / "quickstart.yaml").dataset.space
+    space = load(REPO / "configs" / "quickstart.yaml").dataset.spaces[0].space
     sc = build_scene(load_scene(space.scene), 24, 24, {"type": INTEGRATOR_NAME, "max_depth": 6})
     apply_perturbation(sc, sample_perturbation(space, 0))
     return sc

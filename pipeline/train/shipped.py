@@ -1,0 +1,29 @@
+"""The shipped library models (``models/`` in the repository): one per feature set, trained on
+the library dataset (configs/library.yaml), each a checkpoint with a JSON card beside it
+(training config, data fingerprint, steps, validation scores, the command that retrains it)."""
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from pipeline.train.preprocess import FEATURE_SETS
+
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: Feature set -> shipped checkpoint file, the richest first (the one chosen when both fit).
+SHIPPED: dict[str, str] = {"full": "library-full.pt", "albedo_normal": "library-albedo-normal.pt"}
+
+
+def shipped_model(feature_set: str) -> Path:
+    """Path of the shipped model of ``feature_set``."""
+    return MODELS_DIR / SHIPPED[feature_set]
+
+
+def feature_set_for(layers: Iterable[str]) -> str | None:
+    """The richest feature set whose buffers are all among ``layers`` (None when none is)."""
+    have = set(layers)
+    return next((fs for fs in SHIPPED if set(FEATURE_SETS[fs]) <= have), None)
+
+
+def needed_layers() -> str:
+    """What ``mcdp denoise`` needs, in words: one line per feature set."""
+    return "; or ".join(f"{', '.join(FEATURE_SETS[fs])} ({fs})" for fs in reversed(list(SHIPPED)))
