@@ -1,8 +1,9 @@
-# The pipeline as a service: Prefect server on PostgreSQL, deployment registration, CPU (and
-# optionally GPU) workers, a Dask cluster for render/patch tasks. See docs/deploy.md.
+# The pipeline as a service: Prefect server on PostgreSQL, deployment registration (schedules on),
+# CPU workers for every pool, a report server and a Dask cluster for render/patch tasks; NVIDIA
+# GPU workers with the `gpu` profile. See docs/deploy.md.
 #   cp docker/.env.example docker/.env   # then set real secrets
 #   docker compose -f docker/compose.yaml up -d --build
-#   docker compose -f docker/compose.yaml --profile gpu up -d   # with NVIDIA GPUs
+#   COMPOSE_PROFILES=gpu docker compose -f docker/compose.yaml up -d   # with NVIDIA GPUs
 name: mcdp
 
 x-cpu-image: &cpu-image
@@ -28,10 +29,12 @@ x-client-env: &client-env
   PREFECT_SERVER_ANALYTICS_ENABLED: "false"
 
 # Prefect workers: their flow runs send tasks to the Dask cluster (empty value: run them in
-# the flow-run process instead).
+# the flow-run process instead) and link reports to the `reports` service.
 x-worker-env: &worker-env
   <<: *client-env
   MCDP_DASK_ADDRESS: ${MCDP_DASK_ADDRESS-tcp://dask-scheduler:8786}
+  MCDP_REPORTS_URL: ${MCDP_REPORTS_URL:-http://localhost:8080}/files/
+  MCDP_REPORTS_ROOT: /data
 
 x-gpu-device: &gpu-device
   resources:
@@ -47,9 +50,17 @@ x-after-registration: &after-registration
   dask-scheduler:
     condition: service_healthy
 
+# `mcdp serve --http-port 8080` answers /health while every worker of the process polls.
+x-worker-health: &worker-health
+  test: ["CMD", "python", "-c", "import urllib.request as u; u.urlopen('http://localhost:8080/health', timeout=3)"]
+  interval: 30s
+  timeout: 5s
+  retries: 3
+  start_period: 60s
+
 services:
   postgres:
-    image: postgres:17
+    image: postgres:17.6-bookworm
     environment:
       POSTGRES_USER: prefect
       POSTGRES_DB: prefect
@@ -64,7 +75,7 @@ services:
     restart: unless-stopped
 
   prefect-server:
-    image: prefecthq/prefect:3-python3.11
+    image: prefecthq/prefect:3.9.8-python3.11  # the prefect of docker/requirements.lock
     command: ["prefect", "server", "start", "--host", "0.0.0.0"]
     environment:
       PREFECT_SERVER_DATABASE_CONNECTION_URL: postgresql+asyncpg://prefect:${POSTGRES_PASSWORD}@postgres:5432/prefect
@@ -83,10 +94,12 @@ services:
       retries: 30
     restart: unless-stopped
 
-  # One-shot: work pools, the `gpu` concurrency limit and every deployment (idempotent).
+  # One-shot: work pools, the `gpu` limit, the automations and every deployment (idempotent),
+  # with the shipped quickstart config as every form's default and the schedules on.
   registrar:
     <<: *cpu-image
-    command: ["serve", "--no-work", "--workdir", "/data", "--render-pool", "${MCDP_RENDER_POOL:-cpu}",
+    command: ["serve", "--no-work", "--config", "/app/configs/quickstart.yaml", "--runs-dir", "/data/runs",
+              "--workdir", "/data", "--render-pool", "${MCDP_RENDER_POOL:-cpu}",
               "--gpu-slots", "${MCDP_GPU_SLOTS:-1}"]
     environment:
       <<: *client-env
@@ -95,40 +108,73 @@ services:
         condition: service_healthy
     restart: "no"
 
+  # SIGTERM (docker compose stop, upgrades): no new runs, --grace-period for the running ones,
+  # then they are stopped and marked Crashed; crashed dataset runs are resubmitted.
   cpu-worker:
     <<: *cpu-image
-    command: ["serve", "--no-register", "--pool", "cpu", "--limit", "${MCDP_FLOW_RUNS_PER_WORKER:-2}"]
+    command: ["serve", "--no-register", "--pool", "cpu", "--limit", "${MCDP_FLOW_RUNS_PER_WORKER:-2}",
+              "--grace-period", "${MCDP_GRACE_PERIOD:-30}", "--http-port", "8080", "--scene-root", "/data/scenes"]
     environment:
       <<: *worker-env
     volumes:
       - work:/data
     depends_on: *after-registration
+    healthcheck: *worker-health
+    init: true
+    stop_grace_period: 75s
     deploy:
       replicas: ${MCDP_CPU_WORKERS:-1}
     restart: unless-stopped
 
-  # Without GPUs, training and full-pipeline runs (gpu pool) run on the CPU here.
+  # Works the gpu pool (training, denoise-store, full-pipeline) on the CPU, so the stack runs
+  # every deployment without GPUs; set MCDP_CPU_TRAINERS=0 when gpu-worker takes that pool.
   cpu-trainer:
     <<: *cpu-image
-    profiles: [cpu-only]
-    command: ["serve", "--no-register", "--pool", "gpu", "--limit", "1"]
+    command: ["serve", "--no-register", "--pool", "gpu", "--limit", "1",
+              "--grace-period", "${MCDP_GRACE_PERIOD:-30}", "--http-port", "8080", "--scene-root", "/data/scenes"]
     environment:
       <<: *worker-env
     volumes:
       - work:/data
     depends_on: *after-registration
+    healthcheck: *worker-health
+    init: true
+    stop_grace_period: 75s
+    deploy:
+      replicas: ${MCDP_CPU_TRAINERS:-1}
     restart: unless-stopped
 
   gpu-worker:
     <<: *gpu-image
     profiles: [gpu]
-    command: ["serve", "--no-register", "--pool", "gpu", "--limit", "1"]
+    command: ["serve", "--no-register", "--pool", "gpu", "--limit", "1",
+              "--grace-period", "${MCDP_GRACE_PERIOD:-30}", "--http-port", "8080", "--scene-root", "/data/scenes"]
     environment:
       <<: *worker-env
     volumes:
       - work:/data
     depends_on: *after-registration
+    healthcheck: *worker-health
+    init: true
+    stop_grace_period: 75s
     deploy: *gpu-device
+    restart: unless-stopped
+
+  # The reports under the work volume (/files/...), which the runs' artifacts link to.
+  reports:
+    <<: *cpu-image
+    command: ["serve", "--no-register", "--no-work", "--workdir", "/data", "--http-port", "8080"]
+    environment:
+      <<: *client-env
+    volumes:
+      - work:/data:ro
+    ports:
+      - "${PREFECT_BIND:-127.0.0.1}:${MCDP_REPORTS_PORT:-8080}:8080"
+    depends_on:
+      prefect-server:
+        condition: service_healthy
+    healthcheck: *worker-health
+    init: true
     restart: unless-stopped
 
   # Scheduler and workers run the project's image: Dask needs the same Python and
@@ -147,7 +193,8 @@ services:
   dask-worker:
     <<: *cpu-image
     entrypoint: ["dask"]
-    command: ["worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--no-dashboard"]
+    command: ["worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--no-dashboard",
+              "--worker-port", "8788"]
     environment:
       <<: *client-env
     volumes:
@@ -155,6 +202,12 @@ services:
     depends_on:
       dask-scheduler:
         condition: service_healthy
+    healthcheck: &dask-worker-health
+      test: ["CMD", "python", "-c", "import socket; socket.create_connection(('localhost', 8788), 3)"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
     deploy:
       replicas: ${MCDP_DASK_WORKERS:-2}
     restart: unless-stopped
@@ -165,7 +218,7 @@ services:
     profiles: [gpu]
     entrypoint: ["dask"]
     command: ["worker", "tcp://dask-scheduler:8786", "--nthreads", "1", "--no-dashboard",
-              "--resources", "GPU=1"]
+              "--worker-port", "8788", "--resources", "GPU=1"]
     environment:
       <<: *client-env
     volumes:
@@ -173,6 +226,7 @@ services:
     depends_on:
       dask-scheduler:
         condition: service_healthy
+    healthcheck: *dask-worker-health
     deploy: *gpu-device
     restart: unless-stopped
 

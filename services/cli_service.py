@@ -54,6 +54,8 @@ def serve(
     config: Path | None = typer.Option(None, "--config", help="run config that prefills every deployment's "
                                        "parameter form and feeds the schedules (without it the "
                                        "schedules are registered inactive)"),
+    runs_dir: Path | None = typer.Option(None, "--runs-dir", help="work_dir of the --config defaults instead "
+                                         "of the config's own (e.g. a shared volume)"),
     pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
     work: bool = typer.Option(True, "--work/--no-work", help="run workers after registering (else exit, or "
                               "only serve --http-port)"),
@@ -97,10 +99,11 @@ def serve(
     pools = _pools(pool)
     if render_pool not in POOLS:
         fail(f"--render-pool: {render_pool!r} is not a pool; use {' or '.join(POOLS)}")
-    for root in scene_root:
-        if not root.is_dir():
-            fail(f"--scene-root: {root} is not a directory")
     defaults = load_run_config(config, "mcdp serve") if config is not None else None
+    if runs_dir is not None:
+        if defaults is None:
+            fail("--runs-dir: it replaces the work_dir of --config; give --config too")
+        defaults = defaults.model_copy(update={"work_dir": str(runs_dir)})
     url = _api(quiet_logs=False)
     from services import infra
     from services.serve import polling, serve_http, until_signal
@@ -118,6 +121,9 @@ def serve(
         if defaults is None:
             say("[yellow]note[/]: no --config, so the nightly-evaluation and scheduled-training "
                 "schedules are inactive")
+    for root in scene_root:
+        if not root.is_dir():
+            say(f"[yellow]note[/]: --scene-root {root} is not a directory (yet); scenes under it are allowed")
     workers: list = []
     if http_port is not None:
         serve_http(http_port, workdir, public_url, lambda: polling(workers))

@@ -46,14 +46,26 @@ def _json_or_text(raw: str) -> Any:
         return raw
 
 
+def _key(node: dict | list, key: str, dotted: str) -> str | int:
+    """``key`` as it addresses ``node``: a list index (checked) or a mapping key."""
+    if isinstance(node, dict):
+        return key
+    if not key.isdigit() or int(key) >= len(node):
+        raise SpecError(f"--param config.{dotted}: {key} is not an index of the list (0..{len(node) - 1})")
+    return int(key)
+
+
 def _set(doc: dict[str, Any], dotted: str, value: Any) -> None:
+    """``doc[a][b]... = value`` for ``a.b...``; a number indexes a list (``spaces.0.train_count``)."""
     *parents, leaf = dotted.split(".")
+    node: dict | list = doc
     for key in parents:
-        child = doc.setdefault(key, {})
-        if not isinstance(child, dict):
+        k = _key(node, key, dotted)
+        child = node.setdefault(k, {}) if isinstance(node, dict) else node[k]
+        if not isinstance(child, (dict, list)):
             raise SpecError(f"--param config.{dotted}: {key} is not a section")
-        doc = child
-    doc[leaf] = value
+        node = child
+    node[_key(node, leaf, dotted)] = value
 
 
 def _typed(name: str, annotation: Any, raw: str) -> Any:

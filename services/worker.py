@@ -3,6 +3,7 @@ validate or name a scene outside the server's scene roots before starting any pr
 stop taking work (``draining``) and knows its in-flight flow runs (for ``services.drain``)."""
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,36 +57,41 @@ class InFlight:
     pid: int | None = None
 
 
-class McdpWorker(ProcessWorker):
-    """A process worker with admission checks, draining and a record of its in-flight flow runs."""
+# Subclassing registers the class under ProcessWorker's type key "process" (the pools' type);
+# Prefect warns about that override, which is intended here.
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", message="Type 'McdpWorker'")
 
-    def __init__(self, *args: Any, scene_roots: Sequence[Path] = (), **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.scene_roots = list(scene_roots)
-        self.draining = False
-        self.in_flight: dict[UUID, InFlight] = {}
+    class McdpWorker(ProcessWorker):
+        """A process worker with admission checks, draining and a record of its in-flight flow runs."""
 
-    async def get_and_submit_flow_runs(self):  # type: ignore[override]
-        if self.draining:
-            return []
-        return await super().get_and_submit_flow_runs()
+        def __init__(self, *args: Any, scene_roots: Sequence[Path] = (), **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self.scene_roots = list(scene_roots)
+            self.draining = False
+            self.in_flight: dict[UUID, InFlight] = {}
 
-    async def run(self, flow_run, configuration, task_status=None):  # type: ignore[override]
-        base = Path(configuration.working_dir or Path.cwd())
-        problems = admission_problems(flow_run.parameters, self.scene_roots, base)
-        if problems:
-            return await self._refuse(flow_run, problems, task_status)
-        entry = self.in_flight[flow_run.id] = InFlight(flow_run)
-        recorder = _PidRecorder(task_status, lambda pid: setattr(entry, "pid", pid))
-        try:
-            return await super().run(flow_run, configuration, recorder)
-        finally:
-            self.in_flight.pop(flow_run.id, None)
+        async def get_and_submit_flow_runs(self):  # type: ignore[override]
+            if self.draining:
+                return []
+            return await super().get_and_submit_flow_runs()
 
-    async def _refuse(self, flow_run, problems: list[str], task_status) -> ProcessWorkerResult:
-        message = "refused by the worker before it started: " + "; ".join(problems)
-        self.get_flow_run_logger(flow_run).error(message)
-        await self.client.set_flow_run_state(flow_run.id, Failed(message=message), force=True)
-        if task_status is not None:
-            task_status.started(RuntimeError(message))  # not a pid: nothing was started
-        return ProcessWorkerResult(status_code=0, identifier="refused")
+        async def run(self, flow_run, configuration, task_status=None):  # type: ignore[override]
+            base = Path(configuration.working_dir or Path.cwd())
+            problems = admission_problems(flow_run.parameters, self.scene_roots, base)
+            if problems:
+                return await self._refuse(flow_run, problems, task_status)
+            entry = self.in_flight[flow_run.id] = InFlight(flow_run)
+            recorder = _PidRecorder(task_status, lambda pid: setattr(entry, "pid", pid))
+            try:
+                return await super().run(flow_run, configuration, recorder)
+            finally:
+                self.in_flight.pop(flow_run.id, None)
+
+        async def _refuse(self, flow_run, problems: list[str], task_status) -> ProcessWorkerResult:
+            message = "refused by the worker before it started: " + "; ".join(problems)
+            self.get_flow_run_logger(flow_run).error(message)
+            await self.client.set_flow_run_state(flow_run.id, Failed(message=message), force=True)
+            if task_status is not None:
+                task_status.started(RuntimeError(message))  # not a pid: nothing was started
+            return ProcessWorkerResult(status_code=0, identifier="refused")

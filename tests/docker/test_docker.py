@@ -1,5 +1,8 @@
-"""docker/: the Dockerfiles pass hadolint; compose.yaml wires the server to PostgreSQL with auth,
-holds no literal secrets, builds from existing Dockerfiles and runs real CLI options."""
+"""docker/: the Dockerfiles pass hadolint, pin their base image and install the lock file;
+compose.yaml wires the server to PostgreSQL with auth, pins every image (the server to the
+client's Prefect), holds no literal secrets, builds from existing Dockerfiles, runs real CLI
+options, registers with the shipped config, serves every pool without profiles, health-checks
+every long-running service and gives stopping workers their grace period."""
 from __future__ import annotations
 
 import json
@@ -193,12 +196,17 @@ def test_commands_parse_with_the_real_clis(services):
                 assert params["register"] is False, f"{name}: only the registrar registers"
 
 
-def test_every_profile_has_workers_for_every_pool(services):
-    for profile in ("cpu-only", "gpu"):
-        active = {n: s for n, s in _ours(services).items() if profile in s.get("profiles", [profile])}
-        pools = {p for n, s in active.items() if (c := _parse(s))[0] == "mcdp serve" and c[1]["work"]
+def _replicas(service: dict[str, Any]) -> int:
+    return int(_resolve(str(service.get("deploy", {}).get("replicas", 1))))
+
+
+def test_every_pool_has_workers_without_and_with_the_gpu_profile(services):
+    for profiles in ((), ("gpu",)):
+        active = {n: s for n, s in _ours(services).items()
+                  if not s.get("profiles") or set(s["profiles"]) & set(profiles)}
+        pools = {p for s in active.values() if (c := _parse(s))[0] == "mcdp serve" and c[1]["work"] and _replicas(s)
                  for p in c[1]["pool"]}
-        assert pools == {"cpu", "gpu"}, profile
+        assert pools == {"cpu", "gpu"}, profiles
 
 
 def test_workers_reach_the_dask_scheduler(services):
@@ -220,3 +228,98 @@ def test_gpu_services_reserve_a_gpu_and_run_the_gpu_image(services):
         assert service["build"]["dockerfile"] == "docker/Dockerfile.gpu", name
         (device,) = service["deploy"]["resources"]["reservations"]["devices"]
         assert device["driver"] == "nvidia" and "gpu" in device["capabilities"], name
+
+
+PINNED_TAG = re.compile(r"^[\w./-]+:\d+\.\d+(\.\d+)?(-[\w.]+)?$")
+
+
+def _lock() -> dict[str, str]:
+    text = (DOCKER / "requirements.lock").read_text()
+    return {m.group(1).lower(): m.group(2) for m in re.finditer(r"^([A-Za-z0-9_.-]+)==(\S+)", text, re.M)}
+
+
+def test_images_are_pinned_and_the_server_runs_the_locked_prefect(services):
+    for name, service in services.items():
+        if "build" not in service:
+            assert PINNED_TAG.match(service["image"]) or "@sha256:" in service["image"], f"{name}: {service['image']}"
+    server_version = re.match(r"prefecthq/prefect:([\d.]+)-python", services["prefect-server"]["image"]).group(1)
+    assert server_version == _lock()["prefect"]
+    bases = {re.search(r"^FROM (\S+)", p.read_text(), re.M).group(1) for p in DOCKERFILES}
+    (base,) = bases  # one Python for Dask everywhere
+    assert re.fullmatch(r"python:3\.11\.\d+-slim-bookworm", base), base
+
+
+def test_both_images_install_the_lock_and_it_covers_pyproject():
+    import tomllib
+
+    from packaging.requirements import Requirement
+
+    for dockerfile in DOCKERFILES:
+        text = dockerfile.read_text()
+        assert "--require-hashes -r docker/requirements.lock" in text and "--no-deps ." in text, dockerfile.name
+        assert text.index("requirements.lock") < text.index("COPY . ."), "lock layer before the sources"
+    locked = _lock()
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    for spec in project["dependencies"]:
+        req = Requirement(spec)
+        if req.name == "torch":  # installed from each image's own index
+            for dockerfile in DOCKERFILES:
+                (version,) = re.findall(r"torch==([\d.]+)", dockerfile.read_text())
+                assert req.specifier.contains(version), (dockerfile.name, version)
+            continue
+        name = req.name.lower().replace("_", "-")
+        assert name in locked, f"{name} is not in docker/requirements.lock: run bash docker/lock.sh"
+        assert req.specifier.contains(locked[name], prereleases=True), f"{name}=={locked[name]} vs {spec}"
+
+
+def test_long_running_services_have_health_checks(services):
+    for name, service in services.items():
+        if service.get("restart") == "unless-stopped":
+            assert service.get("healthcheck", {}).get("test"), f"{name} has no healthcheck"
+    for name, service in _ours(services).items():
+        program, params = _parse(service)
+        if program == "mcdp serve" and (params["work"] or params["http_port"]):
+            port = params["http_port"]
+            assert port and f"localhost:{port}/health" in " ".join(service["healthcheck"]["test"]), name
+
+
+def test_registrar_serves_the_shipped_config_with_schedules_on_the_work_volume(services):
+    from schemas.io import load
+
+    params = _parse(services["registrar"])[1]
+    config = Path(str(params["config"]))
+    assert config.is_relative_to("/app"), "the image's copy of the repository"
+    cfg = load(REPO / config.relative_to("/app"))
+    assert cfg.kind == "run_config"
+    mounts = {v.split(":")[1] for s in services.values() for v in s.get("volumes", []) if v.startswith("work:")}
+    assert mounts == {"/data"}
+    assert Path(str(params["runs_dir"])).is_relative_to("/data") and str(params["workdir"]) == "/data"
+
+
+def test_stopping_workers_get_their_grace_period(services):
+    from services.drain import KILL_WAIT_S
+
+    for name, service in _ours(services).items():
+        program, params = _parse(service)
+        if program == "mcdp serve" and params["work"]:
+            grace = params["grace_period"]
+            assert grace > 0, name
+            stop_s = int(service["stop_grace_period"].removesuffix("s"))
+            assert stop_s >= grace + 2 * KILL_WAIT_S + 10, f"{name}: docker would SIGKILL before the drain ends"
+            assert service.get("init") is True, f"{name}: an init process reaps the flow-run processes"
+
+
+def test_reports_are_served_from_the_work_volume_and_linked_by_the_workers(services):
+    from pipeline.flows.report_links import REPORTS_ROOT_ENV, REPORTS_URL_ENV
+
+    reports = services["reports"]
+    params = _parse(reports)[1]
+    assert params["work"] is False and params["register"] is False and params["http_port"]
+    assert "work:/data:ro" in reports["volumes"] and str(params["workdir"]) == "/data"
+    published = _resolve(reports["ports"][0]).rsplit(":", 1)[1]
+    assert int(published) == params["http_port"]
+    for name, service in _ours(services).items():
+        program, p = _parse(service)
+        if program == "mcdp serve" and p["work"]:
+            env = _env(service)
+            assert env[REPORTS_ROOT_ENV] == "/data" and _resolve(env[REPORTS_URL_ENV]).endswith("/files/"), name

@@ -13,9 +13,9 @@ REPO = Path(__file__).resolve().parents[2]
 def test_a_perturbation_space_becomes_a_default_run_named_after_its_file():
     path = REPO / "configs" / "perturbations" / "kitchen.yaml"
     cfg = as_run_config(load(path), path)
-    assert cfg.name == "kitchen" and cfg.dataset.space.scene == load(path).scene
+    assert cfg.name == "kitchen" and cfg.dataset.spaces[0].space.scene == load(path).scene
     params = parameters(cfg, [], lookup("generate-dataset"), str(path))
-    assert params["config"]["dataset"]["space"]["scene"] == cfg.dataset.space.scene
+    assert params["config"]["dataset"]["spaces"][0]["space"]["scene"] == load(path).scene
 
 
 def test_config_fields_and_flow_parameters_are_typed_and_checked():
@@ -35,3 +35,11 @@ def test_a_flow_without_a_config_gets_only_its_own_parameters():
     params = parameters(load(path), ["model_path=m.pt", "store_path=s.zarr", "out_dir=o", "spps=[2, 4]"],
                         lookup("denoise-store"), str(path))
     assert params == {"model_path": "m.pt", "store_path": "s.zarr", "out_dir": "o", "spps": [2, 4]}
+
+
+def test_list_items_are_addressed_by_index():
+    path = REPO / "configs" / "quickstart.yaml"
+    params = parameters(load(path), ["config.dataset.spaces.0.train_count=9"], lookup("generate-dataset"), str(path))
+    assert params["config"]["dataset"]["spaces"][0]["train_count"] == 9
+    with pytest.raises(SpecError, match="3 is not an index"):
+        parameters(load(path), ["config.dataset.spaces.3.train_count=9"], lookup("generate-dataset"), str(path))
