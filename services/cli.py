@@ -9,10 +9,12 @@ import json
 import sys
 from pathlib import Path
 
+import click
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
+from typer.core import TyperGroup
 
 from pipeline.core.threads import configure_openmp
 from services.console import err, load_run_config, say
@@ -21,16 +23,50 @@ from services.console import load_spec as _load
 
 configure_openmp()  # before any command imports torch: OpenMP threads sleep when idle; workers inherit it
 
+
+
+class _Commands(TyperGroup):
+    """Server, network and auth failures of any command end in one line and exit 5
+    (``services.errors``); ``mcdp --debug`` shows the traceback instead."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except Exception as exc:
+            from services.errors import EXIT_SERVER, describe
+
+            line = None if (ctx.obj or {}).get("debug") else describe(exc)
+            if line is None:
+                raise
+            _fail(line, EXIT_SERVER)
+
+
 app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
-                  no_args_is_help=True, add_completion=False)
+                  no_args_is_help=True, add_completion=False, cls=_Commands)
+
+
+@app.callback()
+def _options(ctx: typer.Context,
+             debug: bool = typer.Option(False, "--debug", help="show tracebacks of server and network errors")) -> None:
+    ctx.obj = {"debug": debug}
 
 
 @app.command()
 def validate(file: Path = typer.Argument(..., help="perturbation space or run config (YAML/JSON)"),
+             served: bool = typer.Option(False, "--served", help="also check the scenes as `mcdp serve` does: "
+                                         "built-in, or under a --scene-root"),
+             scene_root: list[Path] = typer.Option([], "--scene-root", help="scene root of the server (repeat; "
+                                                   "implies --served)"),
              deep: bool = typer.Option(False, "--deep", help="also open each space's scene: slots, prims and "
                                        "lights exist, hotspots and camera boxes lie near its bounds")) -> None:
     """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not."""
     model = _load(file)
+    if served or scene_root:
+        from services.scene_roots import scene_problems
+
+        problems = scene_problems(model, scene_root)
+        if problems:
+            _fail("\n".join(f"{file}: {p}" for p in problems))
     if deep:
         from services.cli_scene import deep_problems
 
