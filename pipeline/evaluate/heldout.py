@@ -1,6 +1,6 @@
 """The held-out items: ``test`` items of the held-out spaces (``heldout_spaces``) in one cache
-store at the evaluated store's render settings (keyed by them and the spaces), rendered once with
-``pipeline.dataset.render_item`` and reused afterwards."""
+store beside the evaluated store, at its render settings (keyed by them and the spaces), rendered
+once with ``pipeline.dataset.render_item`` and reused by every later evaluation of that store."""
 from __future__ import annotations
 
 import hashlib
@@ -11,6 +11,9 @@ from pipeline.evaluate.heldout_spaces import HeldOutSpace
 from pipeline.store import DatasetStore
 from schemas.render import RenderSettings
 from schemas.run import DatasetConfig, SpaceItems
+
+#: Beside the evaluated store: the held-out items' cache stores.
+HELD_OUT_DIR = "held-out"
 
 
 def store_dataset(store: DatasetStore) -> DatasetConfig:
@@ -25,8 +28,9 @@ def held_out_dataset(store: DatasetStore, spaces: list[HeldOutSpace], count: int
                                                            test_count=count) for h in spaces])
 
 
-def held_out_store_path(cache_dir: str, cfg: DatasetConfig) -> str:
-    """The cache store of ``cfg``'s items under ``cache_dir``, named by its render settings and spaces."""
+def held_out_store_path(store_path: str, cfg: DatasetConfig) -> str:
+    """The cache store of ``cfg``'s items: ``HELD_OUT_DIR`` beside the evaluated store (a run's
+    ``WORK_DIR/NAME/held-out/``), named by its render settings and spaces."""
     keys = [render_fingerprint(cfg), *(space_fingerprint(e.space) for e in cfg.spaces)]
     digest = hashlib.sha256("/".join(keys).encode()).hexdigest()[:16]
-    return os.path.join(cache_dir, f"held-out-{digest}.zarr")
+    return os.path.join(os.path.dirname(store_path.rstrip("/")), HELD_OUT_DIR, f"held-out-{digest}.zarr")

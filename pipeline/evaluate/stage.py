@@ -32,7 +32,6 @@ from pipeline.train.loop import train
 from schemas.report import EvaluationReport, ItemInfo, MetricSettings, StressCaseInfo, TimingSettings
 from schemas.run import EvaluationConfig, ModelSpec, TrainingConfig
 
-CACHE_DIR = "cache"
 SWEEP_DIR = "sweep"
 #: Phases of the ``evaluate`` progress events.
 PHASES = ("main evaluation", "stability suite", "timing", "model-size sweep", "report")
@@ -142,14 +141,15 @@ def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: Evaluatio
                          patch_store: str | None = None, training: TrainingConfig | None = None,
                          base_dir: Path | None = None) -> tuple[str, str]:
     """What the evaluate-model flow does, one step after another in this process: render the
-    held-out items (into ``out_dir/cache``; spaces relative to ``base_dir``), train the sweep's
+    held-out items (beside the store, ``heldout.held_out_store_path``; spaces relative to
+    ``base_dir``), train the sweep's
     models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
     then ``evaluate_store``."""
     held_out = None
     if cfg.held_out_spaces != []:
         store = DatasetStore(store_path)
         dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store), base_dir), cfg.held_out_count)
-        held_out = build_dataset(held_out_store_path(os.path.join(out_dir, CACHE_DIR), dataset), dataset)
+        held_out = build_dataset(held_out_store_path(store_path, dataset), dataset)
     sweep = {}
     if cfg.model_sweep.enabled:
         if patch_store is None or training is None:

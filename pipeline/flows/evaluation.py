@@ -35,8 +35,6 @@ from schemas.report import EvaluationReport
 from schemas.run import DatasetConfig, EvaluationConfig, RunConfig, TrainingConfig
 
 HISTORY_DIR = "nightly"
-#: Under the run's directory: the held-out items' store(s).
-HELD_OUT_CACHE = "held-out"
 
 
 def _on_gpu(device: str) -> bool:
@@ -82,13 +80,13 @@ def publish(report_json: str, report_html: str) -> None:
                           description="every method, scene and spp")
 
 
-def _held_out(store_path: str, cfg: EvaluationConfig, cache_dir: str) -> str | None:
+def _held_out(store_path: str, cfg: EvaluationConfig) -> str | None:
     """Render the held-out items (``render-held-out`` tasks); their store's path, None without."""
     if cfg.held_out_spaces == []:
         return None
     store = DatasetStore(store_path)
     dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store)), cfg.held_out_count)
-    path = held_out_store_path(cache_dir, dataset)
+    path = held_out_store_path(store_path, dataset)
     return build_dataset(path, dataset, _held_out_runner(is_cuda(str(store.attrs.get("variant", "")))))
 
 
@@ -113,7 +111,7 @@ def evaluate_model(config: RunConfig, model_path: str | None = None, store_path:
     paths = RunPaths.of(config)
     model = model_path or os.path.join(paths.model_dir, CHECKPOINT_NAME)
     store, out = store_path or paths.store, out_dir or paths.report_dir
-    held_out = _held_out(store, config.evaluation, str(paths.root / HELD_OUT_CACHE))
+    held_out = _held_out(store, config.evaluation)
     sweep = _sweep(config, out)
     html, js = evaluate_task(store, model, config.evaluation, out, held_out, sweep)
     publish(js, html)

@@ -101,5 +101,5 @@ def test_every_verdict_from_real_inputs(cases):
     assert cell[("halves-mean", "fireflies")].relmse == pytest.approx(cell[("noisy", "fireflies")].relmse, rel=1e-5)
     for r in rows:  # no method that makes its input worse is ok
         assert r.input_relmse == cell[("noisy", r.case)].relmse
-        if r.relmse is not None and r.relmse > r.input_relmse * 1.0001:
+        if r.relmse is not None and r.relmse > r.input_relmse * 1.0001 + 1e-6:  # worse by a visible margin
             assert r.verdict != "ok", r

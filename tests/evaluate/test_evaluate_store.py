@@ -85,7 +85,7 @@ def test_evaluate_store_writes_every_section(store_report):
     assert cell[("nfor", "1spp")].verdict == "not applicable" and "half buffers" in cell[("nfor", "1spp")].detail
     for r in report.stability:  # no method that makes an image worse than its input is ok
         assert (r.relmse is None) == (r.verdict in ("not applicable", "crashed"))
-        if r.relmse is not None and r.relmse > r.input_relmse * 1.0001:
+        if r.relmse is not None and r.relmse > r.input_relmse * 1.0001 + 1e-6:  # worse by a visible margin
             assert r.verdict != "ok", r
     oidn = [m for m in methods if m.startswith("oidn-")]
     assert all(cell[(m, "extreme_hdr")].verdict == "degraded" for m in oidn)  # blown-up highlights

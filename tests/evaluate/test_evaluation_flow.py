@@ -2,6 +2,7 @@
 the scoring are tasks of their own, the scoring last."""
 import asyncio
 import os
+import shutil
 
 import pytest
 
@@ -37,15 +38,17 @@ def test_evaluate_model_runs_render_train_and_score_as_separate_tasks(prefect_ha
     cfg.evaluation.timing_size = 32
     cfg.evaluation.model_sweep.enabled = True
     paths = RunPaths.of(cfg)
-    store = DatasetStore(tiny_store)
+    copy = str(tmp_path / "store" / "dataset.zarr")  # its own held-out cache beside it: rendered here
+    shutil.copytree(tiny_store, copy)
+    store = DatasetStore(copy)
     extract_patches([store.read_item(i) for i in store.complete_items("train")], cfg.patches, paths.patches)
     model = train(paths.patches, TINY_TRAINING, paths.model_dir)
 
-    state = evaluate_model(cfg, model_path=model, store_path=tiny_store, return_state=True)
+    state = evaluate_model(cfg, model_path=model, store_path=copy, return_state=True)
     out = state.result()
     report = EvaluationReport.model_validate_json(open(out["report_json"]).read())
     assert any(i.held_out for i in report.items) and len(report.model_selection) == 2
-    assert os.path.isdir(os.path.join(paths.root, "held-out"))
+    assert os.path.isdir(tmp_path / "store" / "held-out")  # beside the store: later evaluations reuse it
 
     runs = {r.name: r for r in _task_runs(state.state_details.flow_run_id)}
     assert set(runs) == {"render-held-out-0", "train-sweep-b1-c4-k3", "train-sweep-b1-c8-k3", "evaluate"}
