@@ -43,3 +43,10 @@ def held_out():
 def trained(synthetic_store, tiny_cfg, tmp_path_factory) -> str:
     """Checkpoint of a 100-step run on the synthetic store."""
     return train(synthetic_store, tiny_cfg, str(tmp_path_factory.mktemp("run")))
+
+
+@pytest.fixture(scope="package")
+def trained_albedo_normal(synthetic_store, tiny_cfg, tmp_path_factory) -> str:
+    """Checkpoint of a 40-step colour + albedo + normal run on the synthetic store."""
+    cfg = tiny_cfg.model_copy(update={"feature_set": "albedo_normal", "steps": 40})
+    return train(synthetic_store, cfg, str(tmp_path_factory.mktemp("run-an")))

@@ -123,3 +123,46 @@ def test_non_finite_inputs_and_outputs_exit_non_zero_with_the_count(trained, hel
         tmp_path, held_out[0].buffers(4), "clean.exr"), "--out", str(tmp_path / "out.exr")])
     _one_line_error(res, 3, f"of {h * w} pixels with NaN or infinite values", "nothing written")
     assert not (tmp_path / "out.exr").exists()
+
+
+def _plain_rgb(path, image: np.ndarray) -> None:
+    """An EXR as any renderer writes one: channels R, G, B, A, no layer names."""
+    import OpenEXR
+
+    channels = {c: np.ascontiguousarray(image[..., i], dtype=np.float32) for i, c in enumerate("RGB")}
+    channels["A"] = np.ones(image.shape[:2], dtype=np.float32)
+    with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, channels) as f:
+        f.write(str(path))
+
+
+def test_plain_renders_get_the_shipped_model_their_layers_allow(trained, trained_albedo_normal, held_out, tmp_path,
+                                                                monkeypatch):
+    import shutil
+
+    from pipeline.train import shipped
+
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(trained, models / shipped.SHIPPED["full"])
+    shutil.copy(trained_albedo_normal, models / shipped.SHIPPED["albedo_normal"])
+    monkeypatch.setattr(shipped, "MODELS_DIR", models)
+    buffers = held_out[1].buffers(8)
+    for name in ("color", "albedo", "normal"):
+        _plain_rgb(tmp_path / f"{name}.exr", buffers[name])
+    args = ["denoise", "--color", str(tmp_path / "color.exr"), "--out", str(tmp_path / "out.exr")]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and "albedo_normal" in res.output and "--albedo and --normal" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    aux = ["--albedo", str(tmp_path / "albedo.exr"), "--normal", str(tmp_path / "normal.exr")]
+    res = runner.invoke(app, [*args, *aux])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["feature_set"] == "albedo_normal" and summary["model"].endswith("library-albedo-normal.pt")
+    expected = load_denoiser(trained_albedo_normal).denoise(buffers)
+    np.testing.assert_allclose(read_exr(str(tmp_path / "out.exr"))["color"], expected, rtol=1e-5, atol=1e-5)
+    full = tmp_path / "full.exr"
+    write_exr(str(full), buffers, {"half": "full"})
+    res = runner.invoke(app, ["denoise", "--color", str(full), "--out", str(tmp_path / "full_out.exr")])
+    assert res.exit_code == 0 and json.loads(res.stdout.strip().splitlines()[-1])["feature_set"] == "full"
+    res = runner.invoke(app, ["denoise", "--model", trained, *args[1:], *aux])
+    assert res.exit_code == 2 and "color_var" in res.output and "(full)" in res.output
