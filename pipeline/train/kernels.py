@@ -28,11 +28,44 @@ def normalize_kernels(weights: torch.Tensor, mode: str) -> torch.Tensor:
     raise ValueError(f"unknown kernel normalisation {mode!r}; use softmax, l2 or sum")
 
 
+class _ShiftAdd(torch.autograd.Function):
+    """out = sum_j kernels[:, j] * padded shifted by tap j (an (N, C, H, W) crop), with a backward
+    made of the same k*k shifted multiply-adds: autograd would record 2 k^2 nodes and keep k^2
+    intermediate products, which at k = 21 costs more than the network."""
+
+    @staticmethod
+    def forward(ctx, padded: torch.Tensor, kernels: torch.Tensor, h: int, w: int) -> torch.Tensor:
+        k = math.isqrt(kernels.shape[1])
+        out = padded[..., :h, :w] * kernels[:, :1]
+        for j in range(1, k * k):
+            dy, dx = divmod(j, k)
+            out.addcmul_(padded[..., dy:dy + h, dx:dx + w], kernels[:, j:j + 1])
+        ctx.save_for_backward(padded, kernels)
+        ctx.shape = (k, h, w)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        padded, kernels = ctx.saved_tensors
+        k, h, w = ctx.shape
+        grad_padded = torch.zeros_like(padded) if ctx.needs_input_grad[0] else None
+        grad_kernels = torch.empty_like(kernels) if ctx.needs_input_grad[1] else None
+        for j in range(k * k):
+            dy, dx = divmod(j, k)
+            window = (..., slice(dy, dy + h), slice(dx, dx + w))
+            if grad_kernels is not None:
+                torch.sum(grad * padded[window], dim=1, out=grad_kernels[:, j])
+            if grad_padded is not None:
+                grad_padded[window].addcmul_(grad, kernels[:, j:j + 1])
+        return grad_padded, grad_kernels, None, None
+
+
 def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "reflect") -> torch.Tensor:
     """out[n, c, y, x] = sum_j kernels[n, j, y, x] * color[n, c, y + oy_j, x + ox_j], outside pixels
     from ``padding`` ('reflect' or 'replicate'; reflect needs H and W > k // 2, else replicate is used).
     Computed as k*k shifted multiply-adds into one (N, C, H, W) output (no (N, C k*k, H, W) unfold),
-    fastest with channels-first ``kernels`` (each tap reads one contiguous plane)."""
+    fastest with channels-first ``kernels`` (each tap reads one contiguous plane); the backward
+    pass is the same loop (``_ShiftAdd``)."""
     h, w = color.shape[-2:]
     k = math.isqrt(kernels.shape[1])
     if k * k != kernels.shape[1] or k % 2 == 0:
@@ -40,12 +73,7 @@ def apply_kernels(color: torch.Tensor, kernels: torch.Tensor, padding: str = "re
     r = k // 2
     if padding == "reflect" and min(h, w) <= r:
         padding = "replicate"
-    padded = F.pad(color, (r, r, r, r), mode=padding)
-    out = padded[..., :h, :w] * kernels[:, :1]
-    for j in range(1, k * k):
-        dy, dx = divmod(j, k)
-        out.addcmul_(padded[..., dy:dy + h, dx:dx + w], kernels[:, j:j + 1])
-    return out
+    return _ShiftAdd.apply(F.pad(color, (r, r, r, r), mode=padding), kernels.contiguous(), h, w)
 
 
 class KernelFilter(nn.Module):

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from pipeline.train.kernels import apply_kernels, normalize_kernels
 
@@ -62,3 +63,19 @@ def test_l2_and_sum_normalisations():
     assert torch.isfinite(normalize_kernels(torch.zeros(1, 9, 2, 2), "l2")).all()
     with pytest.raises(ValueError, match="normalisation"):
         normalize_kernels(w, "max")
+
+
+@pytest.mark.parametrize("k", [3, 7])
+def test_kernel_application_gradients_match_autograd_of_unfold(k):
+    """The hand-written backward of the shift-and-add loop against autograd through F.unfold."""
+    g = torch.Generator().manual_seed(k)
+    color = torch.rand(2, 3, 9, 11, generator=g, dtype=torch.float64, requires_grad=True)
+    kernels = torch.rand(2, k * k, 9, 11, generator=g, dtype=torch.float64, requires_grad=True)
+    grad = torch.rand(2, 3, 9, 11, generator=g, dtype=torch.float64)
+    ours = torch.autograd.grad((apply_kernels(color, kernels) * grad).sum(), (color, kernels))
+    r = k // 2
+    patches = F.unfold(F.pad(color, (r, r, r, r), mode="reflect"), k).view(2, 3, k * k, 9, 11)
+    reference = (patches * kernels[:, None]).sum(2)
+    theirs = torch.autograd.grad((reference * grad).sum(), (color, kernels))
+    for a, b in zip(ours, theirs):
+        torch.testing.assert_close(a, b)
