@@ -130,12 +130,15 @@ def _beside(config: str | Path, value: str) -> Path:
 
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
     """Load and validate a spec/config file. Relative paths in it resolve against the file's
-    directory: a run config's space paths and ``work_dir``, a space's ``scene`` / ``scene_root``."""
+    directory: a run config's space paths, ``work_dir`` and ``training.init_from``, a space's
+    ``scene`` / ``scene_root``."""
     model = parse(load_document(path), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
     if isinstance(model, RunConfig):
         model.work_dir = str(_beside(path, model.work_dir))
+        if model.training.init_from is not None:
+            model.training.init_from = str(_beside(path, model.training.init_from))
         for n, entry in enumerate(model.dataset.spaces):
             if isinstance(entry.space, PerturbationSpace):
                 entry.space = entry.space.anchored(Path(path).parent)

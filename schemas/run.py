@@ -134,7 +134,7 @@ class TrainingConfig(StrictModel):
         None, ge=1, description="stop after this many validations without a new best relMSE")
     init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
                                                     "weights and statistics are the start, its architecture the "
-                                                    "network's; relative to the working directory")
+                                                    "network's; relative to the config file")
     augment: bool = Field(True, description="augment every patch again as it is loaded (colour and normal "
                                             "permutation, mirroring, quarter turns)")
     loader_workers: int = Field(0, ge=0, le=64, description="DataLoader worker processes reading and augmenting "

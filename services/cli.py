@@ -11,18 +11,16 @@ from pathlib import Path
 
 import click
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup
 
 from pipeline.core.threads import configure_openmp
-from services.console import err, load_run_config, say
+from services.console import err, load_run_config, print_table, say, show_progress
 from services.console import fail as _fail
 from services.console import load_spec as _load
 
 configure_openmp()  # before any command imports torch: OpenMP threads sleep when idle; workers inherit it
-
 
 
 class _Commands(TyperGroup):
@@ -59,7 +57,9 @@ def validate(file: Path = typer.Argument(..., help="perturbation space or run co
                                                    "implies --served)"),
              deep: bool = typer.Option(False, "--deep", help="also open each space's scene: slots, prims and "
                                        "lights exist, hotspots and camera boxes lie near its bounds")) -> None:
-    """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not."""
+    """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not. A run
+    config's method patterns are matched against the registered methods and every path it names
+    is checked, saying where relative paths resolve (no model or scene is loaded)."""
     model = _load(file)
     if served or scene_root:
         from services.scene_roots import scene_problems
@@ -67,6 +67,16 @@ def validate(file: Path = typer.Argument(..., help="perturbation space or run co
         problems = scene_problems(model, scene_root)
         if problems:
             _fail("\n".join(f"{file}: {p}" for p in problems))
+    from schemas.run import RunConfig
+
+    if isinstance(model, RunConfig):  # methods, paths and held-out scenes, before any work
+        from services.run_checks import check_run_config
+
+        findings = check_run_config(model, file)
+        for note in findings.notes:
+            say("note:", "cyan", note)
+        if findings.errors:
+            _fail("\n".join(f"{file}: {e}" for e in findings.errors))
     if deep:
         from services.cli_scene import deep_problems
 
@@ -92,23 +102,10 @@ def run(config: Path = typer.Argument(..., help="run config (kind: run_config), 
     from services.env import configure_prefect
 
     configure_prefect(RunPaths.of(cfg).prefect_home)
-    from pipeline.core import progress
     from pipeline.flows.pipeline import run_pipeline
 
-    with Progress(TextColumn("{task.description:<10}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err) as bars:
-        tasks: dict[str, int] = {}
-
-        def on_event(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                tasks[stage] = bars.add_task(stage, total=total)
-            bars.update(tasks[stage], completed=done, total=total)
-
-        progress.subscribe(on_event)
-        try:
-            outputs = run_pipeline(cfg, until=until, workers=workers)
-        finally:
-            progress.unsubscribe(on_event)
+    with show_progress(local_prefect=True):
+        outputs = run_pipeline(cfg, until=until, workers=workers)
     if "model" in outputs:
         _warn_if_stopped_early(outputs["model"])
     err.print(f"[green]done[/]: {outputs.get('report_html') or outputs[list(outputs)[-1]]}")
@@ -145,8 +142,9 @@ def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_conf
     configure_prefect(RunPaths.of(cfg).prefect_home)
     from pipeline.flows.evaluation import evaluate_model
 
-    outputs = evaluate_model(cfg, model_path=str(model) if model else None, store_path=str(store) if store else None,
-                             out_dir=str(out) if out else None)
+    with show_progress(local_prefect=True):
+        outputs = evaluate_model(cfg, model_path=str(model) if model else None,
+                                 store_path=str(store) if store else None, out_dir=str(out) if out else None)
     say("done:", "green", f"report at {outputs['report_html']}")
     print(json.dumps(outputs))
 
@@ -179,7 +177,7 @@ def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)
         table.add_row(Text(g.scene), Text(g.split), f"{g.complete}/{g.planned}", str(g.attempts), Text(rejected),
                       str(g.nonfinite),
                       f"{g.ladder_s + g.reference_s:.1f}", f"{g.reference_share:.0%}")
-    err.print(table)
+    print_table(table)
     bad = ds.bad_items() if verify else {}
     problems = ds.store_problems() if verify else []
     if items:
@@ -196,7 +194,7 @@ def inspect(store: Path = typer.Argument(..., help="dataset store (dataset.zarr)
                             str((a.get("pruning") or {}).get("attempts", "-")),
                             Text(f"{ref.get('kind', '-')} @ {ref.get('spp', '-')}"),
                             str(sum((a.get("nonfinite") or {}).values())), f"{sum(t.values()):.2f}" if t else "-")
-        err.print(listing)
+        print_table(listing)
     for i, reason in bad.items():
         say(f"item {i} fails verification:", "bold red", f"{reason} (a re-run of the dataset re-renders it)")
     for problem in problems:
@@ -234,7 +232,8 @@ def export(store: Path = typer.Argument(..., help="dataset store"),
 
 
 #: Modules that add their commands through ``register(app)``.
-COMMAND_MODULES = ("services.cli_service", "services.cli_references", "services.cli_denoise", "services.cli_scene")
+COMMAND_MODULES = ("services.cli_service", "services.cli_references", "services.cli_denoise", "services.cli_scene",
+                   "services.cli_models")
 
 
 def _register_commands() -> None:

@@ -27,3 +27,25 @@ def feature_set_for(layers: Iterable[str]) -> str | None:
 def needed_layers() -> str:
     """What ``mcdp denoise`` needs, in words: one line per feature set."""
     return "; or ".join(f"{', '.join(FEATURE_SETS[fs])} ({fs})" for fs in reversed(list(SHIPPED)))
+
+
+def card_path(model: Path) -> Path:
+    """The JSON card beside a shipped checkpoint."""
+    return model.with_suffix(".json")
+
+
+def write_card(model: Path, card: dict) -> None:
+    """Write ``card`` (what the model is, what it was trained on, how to retrain it) beside it."""
+    import json
+
+    from pipeline.core import atomic
+
+    atomic.write_text(card_path(model), json.dumps(card, indent=2, sort_keys=True) + "\n")
+
+
+def read_card(model: Path) -> dict | None:
+    """The card of a shipped checkpoint, or None when it has none."""
+    import json
+
+    path = card_path(model)
+    return json.loads(path.read_text()) if path.is_file() else None

@@ -145,3 +145,23 @@ def test_mcdp_evaluate_writes_a_report(e2e, tmp_path):
     assert {r.method for r in report.results} == {"noisy", "kpcn"}
     res = CliRunner().invoke(app, ["evaluate", str(spec), "--model", str(tmp_path / "missing.pt")])
     assert res.exit_code == 2 and "--model" in res.output
+
+
+def test_models_retrain_writes_the_checkpoints_and_their_cards(e2e, tmp_path):
+    from pipeline.train.checkpoint import load_denoiser
+    from services.cli import app
+
+    cfg, out = e2e
+    spec = tmp_path / "library.json"
+    spec.write_text(cfg.model_dump_json())
+    res = CliRunner().invoke(app, ["models", "retrain", "--config", str(spec), "--out", str(tmp_path / "models"),
+                                   "--feature-set", "albedo_normal"])
+    assert res.exit_code == 0, res.output
+    written = json.loads(res.stdout.strip().splitlines()[-1])["albedo_normal"]
+    model = tmp_path / "models" / "library-albedo-normal.pt"
+    assert written["model"] == str(model) and load_denoiser(str(model)).cfg.feature_set == "albedo_normal"
+    card = json.loads((tmp_path / "models" / "library-albedo-normal.json").read_text())
+    assert card["steps"] == cfg.training.steps and card["stopped_by"] == "steps"
+    assert card["data"]["render_fingerprint"] == DatasetStore(out["store"]).attrs["fingerprint"]
+    assert card["data"]["patches"]["count"] > 0 and card["validation"]["relmse"] > 0
+    assert card["retrain"] == "mcdp models retrain --feature-set albedo_normal"

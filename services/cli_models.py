@@ -1,0 +1,123 @@
+"""`mcdp models list|retrain`: the shipped library models (``models/``), and the one command that
+retrains them from the library dataset (wired in by ``register``).
+
+Human output goes to stderr; the last stdout line is one JSON object."""
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import platform
+import shutil
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from services.console import err, fail, load_run_config, say
+
+REPO = Path(__file__).resolve().parents[1]
+LIBRARY_CONFIG = REPO / "configs" / "library.yaml"
+RETRAIN_COMMAND = "mcdp models retrain"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def build_card(model: Path, config_path: Path, feature_set: str, store: str, patches: str) -> dict:
+    """The card of a freshly trained model: its training config and summary (steps, how it
+    stopped, best validation scores), the data it saw (the store's render fingerprint and spaces,
+    the patch store's items and settings) and the command that retrains it."""
+    import torch
+    import zarr
+
+    from pipeline.store import DatasetStore
+
+    ckpt = torch.load(model, weights_only=True)
+    extra = ckpt["extra"]
+    attrs = DatasetStore(store).attrs
+    patch_attrs = dict(zarr.open_group(patches, mode="r").attrs)
+    return {
+        "feature_set": feature_set, "file": model.name, "sha256": _sha256(model), "bytes": model.stat().st_size,
+        "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "config": str(config_path.relative_to(REPO)) if config_path.is_relative_to(REPO) else str(config_path),
+        "training": ckpt["config"], "steps": ckpt["steps"], "steps_done": extra.get("steps"),
+        "steps_planned": extra.get("steps_planned"), "stopped_by": extra.get("stopped_by"),
+        "train_s": extra.get("total_s"), "device": extra.get("device"), "host": platform.node(),
+        "validation": extra.get("validation") or extra.get("best"),
+        "data": {"render_fingerprint": attrs.get("fingerprint"), "spaces": attrs.get("spaces"),
+                 "resolution": attrs.get("resolution"), "ladder": attrs.get("ladder"),
+                 "patches": {"count": patch_attrs.get("count"), "items": len(patch_attrs.get("items") or []),
+                             "config": patch_attrs.get("config")}},
+        "retrain": f"{RETRAIN_COMMAND} --feature-set {feature_set}",
+    }
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``models`` command group to ``app``."""
+    group = typer.Typer(help="The shipped library models: list them, retrain them.", no_args_is_help=True)
+
+    @group.command("list")
+    def list_models() -> None:
+        """Show each shipped model: feature set, size, steps, validation relMSE, data, retrain command."""
+        from pipeline.train.shipped import SHIPPED, read_card, shipped_model
+
+        table = Table("model", "feature set", "MB", "steps", "stopped by", "val. relMSE", "trained on", "retrain")
+        cards = {}
+        for fs in SHIPPED:
+            path = shipped_model(fs)
+            card = read_card(path) if path.is_file() else None
+            cards[fs] = card
+            if card is None:
+                table.add_row(path.name, fs, "-", "missing", "-", "-", "-", f"{RETRAIN_COMMAND} --feature-set {fs}")
+                continue
+            val = (card.get("validation") or {}).get("relmse")
+            spaces = card["data"].get("spaces") or []
+            table.add_row(path.name, fs, f"{card['bytes'] / 1e6:.1f}", str(card["steps"]), str(card["stopped_by"]),
+                          f"{val:.2e}" if val is not None else "-",
+                          f"{len(spaces)} spaces, {card['data']['patches']['count']} patches", card["retrain"])
+        err.print(table)
+        print(json.dumps({"models": cards}))
+
+    @group.command("retrain")
+    def retrain(
+        feature_set: list[str] = typer.Option(["full", "albedo_normal"], "--feature-set",
+                                              help="feature set(s) to retrain (full, albedo_normal)"),
+        config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the library dataset"),
+        out: Path = typer.Option(REPO / "models", "--out", help="where the checkpoints and cards go"),
+        workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
+    ) -> None:
+        """Render the library dataset (resumes), extract its patches, train one model per feature
+        set with the config's training section, and write each as models/library-*.pt with its
+        card. Minutes on a GPU, about an hour per model on 2 CPU cores."""
+        from pipeline.train.shipped import SHIPPED, write_card
+
+        unknown = [fs for fs in feature_set if fs not in SHIPPED]
+        if unknown:
+            fail(f"--feature-set: unknown {', '.join(unknown)}; choose from {', '.join(SHIPPED)}")
+        cfg = load_run_config(config, "mcdp models retrain")
+        from pipeline.paths import RunPaths
+        from services.env import configure_prefect
+
+        configure_prefect(RunPaths.of(cfg).prefect_home)
+        from pipeline.flows.pipeline import run_pipeline
+        from pipeline.flows.training import train_model
+
+        data = run_pipeline(cfg, until="patches", workers=workers)
+        written = {}
+        for fs in feature_set:
+            run = cfg.model_copy(update={"name": f"{cfg.name}-{fs}",
+                                         "training": cfg.training.model_copy(update={"feature_set": fs})})
+            model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
+            out.mkdir(parents=True, exist_ok=True)
+            target = out / SHIPPED[fs]
+            shutil.copyfile(model, target)
+            card = build_card(target, config, fs, data["store"], data["patches"])
+            write_card(target, card)
+            written[fs] = {"model": str(target), "card": card}
+            say("wrote", "green", f"{target} ({card['bytes'] / 1e6:.1f} MB, {card['steps']} steps, stopped by "
+                f"{card['stopped_by']})")
+        print(json.dumps(written))
+
+    app.add_typer(group, name="models")
