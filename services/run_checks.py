@@ -38,7 +38,7 @@ def _models(cfg: RunConfig, out: Findings) -> None:
 
 
 def _held_out(cfg: RunConfig, config_path: Path, out: Findings) -> None:
-    from pipeline.evaluate.heldout_spaces import CONFIGS_DIR, DEFAULT_SPACE, held_out_spaces, resolve_path
+    from pipeline.evaluate.heldout_spaces import CONFIGS_DIR, DEFAULT_SPACE, held_out_spaces, resolve_path, seen_scenes
 
     base = config_path.parent.resolve()
     ev = cfg.evaluation
@@ -51,11 +51,14 @@ def _held_out(cfg: RunConfig, config_path: Path, out: Findings) -> None:
     except SpecError as exc:
         out.errors.append(str(exc))
         return
-    if ev.held_out_spaces is None and not (CONFIGS_DIR / DEFAULT_SPACE).is_file():
+    own = sorted({e.space.scene for e in cfg.dataset.spaces} - seen_scenes(cfg.dataset))
+    if own:
+        out.notes.append(f"held-out scenes (test items only in the dataset): {', '.join(own)}")
+    if ev.held_out_spaces is None and spaces and not (CONFIGS_DIR / DEFAULT_SPACE).is_file():
         out.notes.append(f"evaluation.held_out_spaces: {DEFAULT_SPACE} is not shipped; held out instead: "
                          f"{spaces[0].description}")
     elif spaces:
-        out.notes.append("held-out scenes: " + ", ".join(h.description for h in spaces))
+        out.notes.append("held-out scenes rendered for the evaluation: " + ", ".join(h.description for h in spaces))
 
 
 def check_run_config(cfg: RunConfig, config_path: Path) -> Findings:

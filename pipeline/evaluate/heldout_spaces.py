@@ -1,11 +1,13 @@
 """Which scenes the evaluation holds out, from the config alone (no store, scene or renderer).
 
-``EvaluationConfig.held_out_spaces`` when set: each must exist and show a scene the dataset does
-not have. By default ``perturbations/reading_room.yaml`` (the built-in scene made for this: a dim
-interior lit through a window) when it ships and the dataset does not use it, else the shipped
-space (``configs/perturbations/NAME.yaml``, NAME the scene) of another scene than the dataset's,
-else the dataset's first space with every material slot made metal (an appearance never seen in
-training).
+A scene the dataset has only test items of (no training, no validation items) is held out: its
+test items are the held-out items. Beyond those, ``EvaluationConfig.held_out_spaces`` when set
+(each must exist and show a scene the dataset neither trains nor validates on); by default, when
+the dataset holds no such scene, ``perturbations/reading_room.yaml`` (the built-in scene made for
+this: a dim interior lit through a window) when it ships and the dataset does not use it, else
+the shipped space (``configs/perturbations/NAME.yaml``, NAME the scene) of another scene than
+the dataset's, else the dataset's first space with every material slot made metal (an
+appearance never seen in training).
 """
 from __future__ import annotations
 
@@ -45,15 +47,21 @@ def _load(path: Path, field: str) -> PerturbationSpace:
         raise SpecError(f"{field}: {exc}") from None
 
 
+def seen_scenes(dataset: DatasetConfig) -> set[str]:
+    """Scenes the dataset trains or validates on (a scene with only test items is held out)."""
+    return {e.space.scene for e in dataset.spaces if e.train_count + e.validation_count > 0}
+
+
 def held_out_spaces(cfg: EvaluationConfig, dataset: DatasetConfig, base_dir: Path | None = None
                     ) -> list[HeldOutSpace]:
-    """The held-out spaces for ``dataset`` (its spaces loaded; module doc); ``base_dir``: where the
-    config file is. A configured space that is missing, invalid or of a scene the dataset has is
-    a ``SpecError`` naming the field."""
+    """The spaces to render held-out items of, beyond the dataset's own (module doc); ``base_dir``:
+    where the config file is. None by default when the dataset already has a scene with only test
+    items (those are the held-out items). A configured space that is missing, invalid or of a
+    scene the dataset trains or validates on is a ``SpecError`` naming the field."""
     firsts = [e.space for e in dataset.spaces]
     if not all(isinstance(s, PerturbationSpace) for s in firsts):
         raise TypeError("dataset.spaces must be loaded (schemas.io.load resolves space paths)")
-    scenes = {s.scene for s in firsts}
+    scenes, seen = {s.scene for s in firsts}, seen_scenes(dataset)
     if cfg.held_out_spaces is not None:
         out = []
         for n, path in enumerate(cfg.held_out_spaces):
@@ -62,11 +70,16 @@ def held_out_spaces(cfg: EvaluationConfig, dataset: DatasetConfig, base_dir: Pat
             if found is None:
                 raise SpecError(f"{field}: {path!r} not found (looked in {', '.join(map(str, tried))})")
             space = _load(found, field)
+            if space.scene in seen:
+                raise SpecError(f"{field}: the dataset trains or validates on scene {space.scene!r}, so it is not "
+                                f"held out; pick a scene other than {', '.join(sorted(seen))}")
             if space.scene in scenes:
-                raise SpecError(f"{field}: scene {space.scene!r} is in the dataset, so it is not held out; "
-                                f"pick a scene other than {', '.join(sorted(scenes))}")
+                raise SpecError(f"{field}: scene {space.scene!r} is in the dataset with test items only, which are "
+                                "held-out items already; remove it here")
             out.append(HeldOutSpace(space, f"scene {space.scene} from {found}"))
         return out
+    if scenes - seen:
+        return []
     default = CONFIGS_DIR / DEFAULT_SPACE
     shipped = [default, *sorted(p for p in default.parent.glob("*.yaml") if p != default)]
     for path in shipped:
@@ -76,5 +89,3 @@ def held_out_spaces(cfg: EvaluationConfig, dataset: DatasetConfig, base_dir: Pat
     metal = {slot: MaterialSlot(choices=[MetalFamily()]) for slot in first.materials}
     space = first.model_copy(update={"materials": metal, "seed": first.seed + 1})
     return [HeldOutSpace(space, f"{first.scene} with every material metal (every built-in scene is in the dataset)")]
-
-

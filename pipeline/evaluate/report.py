@@ -143,15 +143,15 @@ def _results(rows: list[ResultRow], families: dict[str, str], labels: dict[str, 
 def _per_item(report: EvaluationReport) -> str:
     """relMSE of every method on every item and spp, one row per (item, spp)."""
     methods = list(dict.fromkeys(r.method for r in report.per_item))
-    floors = {(i.held_out, i.index): i.noise_floor for i in report.items}
-    cell = {(r.held_out, r.item, r.spp, r.method): r.relmse for r in report.per_item}
+    floors = {(i.held_out, i.scene, i.index): i.noise_floor for i in report.items}
+    cell = {(r.held_out, r.scene, r.item, r.spp, r.method): r.relmse for r in report.per_item}
     keys = list(dict.fromkeys((r.held_out, r.item, r.scene, r.spp) for r in report.per_item))
     head = ("<tr><th>item</th><th class=t>scene</th><th>spp</th><th>noise floor</th>"
             + "".join(f"<th>{_esc(m)}</th>" for m in methods) + "</tr>")
     body = "".join(
         f"<tr><td>{item}</td><td class=t>{_esc(_scene(scene, held))}</td><td>{spp}</td>"
-        f"<td>{floors[(held, item)]:.3g}</td>"
-        + "".join(f"<td>{cell[(held, item, spp, m)]:.4g}</td>" for m in methods) + "</tr>"
+        f"<td>{floors[(held, scene, item)]:.3g}</td>"
+        + "".join(f"<td>{cell[(held, scene, item, spp, m)]:.4g}</td>" for m in methods) + "</tr>"
         for held, item, scene, spp in keys)
     return f"<p>relMSE per item.</p><table>{head}{body}</table>"
 

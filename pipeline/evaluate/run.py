@@ -159,11 +159,11 @@ def _row(method: str, scene: str, held_out: bool, spp: int, group: list[ItemResu
                      variance_relmse=_optional_mean([r.variance_relmse for r in group]))
 
 
-def aggregate(per_item: list[ItemResultRow], floors: Mapping[tuple[bool, int], float],
+def aggregate(per_item: list[ItemResultRow], floors: Mapping[tuple[bool, str, int], float],
               seconds_per_mpx: Mapping[str, float]) -> list[ResultRow]:
     """Rows per (scene, spp, method): every test scene (first seen first), ``ALL_SCENES`` (every
     test scene's items pooled; only with two or more test scenes), then every held-out scene.
-    ``floors``: (held out, item index) -> the item's noise floor; ``seconds_per_mpx``: method ->
+    ``floors``: (held out, scene, item index) -> the item's noise floor; ``seconds_per_mpx``: method ->
     its timing. ``within_noise`` marks the rows whose relMSE is within the mean floor of the best
     of their (scene, spp)."""
     groups: dict[tuple[str, bool, int, str], list[ItemResultRow]] = defaultdict(list)
@@ -184,7 +184,7 @@ def aggregate(per_item: list[ItemResultRow], floors: Mapping[tuple[bool, int], f
     rows = []
     for scene, held_out, spp, method in keys:
         group = groups[(scene, held_out, spp, method)]
-        floor = float(np.mean([floors[(r.held_out, r.item)] for r in group]))
+        floor = float(np.mean([floors[(r.held_out, r.scene, r.item)] for r in group]))
         rows.append(_row(method, scene, held_out, spp, group, floor, seconds_per_mpx.get(method, 0.0)))
     best: dict[tuple[str, bool, int], float] = {}
     for r in rows:

@@ -14,7 +14,7 @@ from pipeline.dataset import build_dataset
 from pipeline.evaluate.catalog import Entry, available, select
 from pipeline.evaluate.floor import noise_floor
 from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
-from pipeline.evaluate.heldout_spaces import held_out_spaces
+from pipeline.evaluate.heldout_spaces import held_out_spaces, seen_scenes
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
 from pipeline.evaluate.methods import method_inputs
@@ -83,11 +83,15 @@ def evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfi
 def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
                     held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
     store = DatasetStore(store_path)
-    test = _items(store, "test")
+    seen = seen_scenes(store_dataset(store))
+    tests = _items(store, "test")
+    test = [it for it in tests if scene_of(it) in seen]
     if not test:
-        raise StoreError(f"{store_path!r} has no complete test items to report on; give the dataset's spaces a "
-                         "test_count >= 1 (the next run renders only the new items)")
-    held = _items(DatasetStore(held_out_store), "test") if held_out_store else []
+        raise StoreError(f"{store_path!r} has no complete test items of a scene it trains on; give the dataset's "
+                         "spaces a test_count >= 1 (the next run renders only the new items)")
+    own = [it for it in tests if scene_of(it) not in seen]  # test-only scenes: held out
+    extra = _items(DatasetStore(held_out_store), "test") if held_out_store else []
+    held = own + extra
     specs = cfg.models or ([ModelSpec(name=RUN_MODEL_NAME, path=model_path)] if model_path else [])
     entries = select(available(specs, cfg.device, cfg.threads or 0), cfg.methods)
     methods = [e.method for e in entries]
@@ -109,9 +113,9 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
     seconds, timing = _timing(entries, test[0], cfg)
     progress.emit("evaluate", 3, len(PHASES))
 
-    infos = [_item_info(it, False, store_path) for it in test] + [_item_info(it, True, str(held_out_store))
-                                                                   for it in held]
-    rows = aggregate(per_item, {(i.held_out, i.index): i.noise_floor for i in infos}, seconds)
+    infos = ([_item_info(it, False, store_path) for it in test] + [_item_info(it, True, store_path) for it in own]
+             + [_item_info(it, True, str(held_out_store)) for it in extra])
+    rows = aggregate(per_item, {(i.held_out, i.scene, i.index): i.noise_floor for i in infos}, seconds)
     validation = _items(store, "validation") if sweep else []
     selection = []
     if sweep:
@@ -130,7 +134,8 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
                                          for c in cases],
         stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
         model_selection=selection,
-        notes=[] if held else ["no held-out items: evaluation.held_out_spaces is empty"],
+        notes=[] if held else ["no held-out items: the dataset has no test-only scene and "
+                               "evaluation.held_out_spaces is empty"],
     )
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))
@@ -146,9 +151,10 @@ def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: Evaluatio
     models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
     then ``evaluate_store``."""
     held_out = None
-    if cfg.held_out_spaces != []:
-        store = DatasetStore(store_path)
-        dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store), base_dir), cfg.held_out_count)
+    store = DatasetStore(store_path)
+    spaces = held_out_spaces(cfg, store_dataset(store), base_dir)
+    if spaces:
+        dataset = held_out_dataset(store, spaces, cfg.held_out_count)
         held_out = build_dataset(held_out_store_path(store_path, dataset), dataset)
     sweep = {}
     if cfg.model_sweep.enabled:

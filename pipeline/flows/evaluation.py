@@ -81,11 +81,13 @@ def publish(report_json: str, report_html: str) -> None:
 
 
 def _held_out(store_path: str, cfg: EvaluationConfig) -> str | None:
-    """Render the held-out items (``render-held-out`` tasks); their store's path, None without."""
-    if cfg.held_out_spaces == []:
-        return None
+    """Render the held-out items beyond the store's own (``render-held-out`` tasks); their store's
+    path, None without."""
     store = DatasetStore(store_path)
-    dataset = held_out_dataset(store, held_out_spaces(cfg, store_dataset(store)), cfg.held_out_count)
+    spaces = held_out_spaces(cfg, store_dataset(store))
+    if not spaces:
+        return None
+    dataset = held_out_dataset(store, spaces, cfg.held_out_count)
     path = held_out_store_path(store_path, dataset)
     return build_dataset(path, dataset, _held_out_runner(is_cuda(str(store.attrs.get("variant", "")))))
 

@@ -49,7 +49,7 @@ def rows_and_styles(items):
     methods = [NOISY, Method("blur", lambda b: 0.5 * (b["color"] + b["color"][::-1])),
                Method("kpcn", lambda b: b["color"] * 0.9)]
     per_item, _ = evaluate(items, methods)
-    floors = {(False, it.index): noise_floor(it).value for it in items}
+    floors = {(False, it.attrs["scene"], it.index): noise_floor(it).value for it in items}
     rows = aggregate(per_item, floors, {"blur": 0.2, "kpcn": 3.0})
     infos = [MethodInfo(name="noisy", family="input", device="cpu"),
              MethodInfo(name="blur", family="baseline", device="cpu"),

@@ -34,12 +34,12 @@ def _broken(buffers):
 def report_and_strips(items):
     methods = [NOISY, Method("half", lambda b: b["color"] * 0.5), Method("nfor", _broken)]
     per_item, strips = evaluate(items, methods)
-    floors = {(False, it.index): noise_floor(it) for it in items}
+    floors = {(False, it.attrs["scene"], it.index): noise_floor(it) for it in items}
     rows = aggregate(per_item, {k: f.value for k, f in floors.items()}, {"half": 2.0, "nfor": 9.0})
     report = EvaluationReport(
         store="s.zarr", model="m.pt", models={"half": "m.pt"}, variant="tiny<1>", host="test cpu",
         items=[ItemInfo(index=i, scene=it.attrs["scene"], split="test", store="s.zarr", reference_spp=f.reference_spp,
-                        noise_floor=f.value, floor_source=f.source) for (_, i), f, it in zip(floors, floors.values(),
+                        noise_floor=f.value, floor_source=f.source) for (_, _, i), f, it in zip(floors, floors.values(),
                                                                                             items)],
         selection_items=[5, 6],
         metrics=MetricSettings(trim=0.001, flip_exposures=(-1.0, 3.5, 5), flip_ppd=67.0),

@@ -25,8 +25,8 @@ BLUR = Method("blur", _box_blur)
 
 
 def _floors(items, held_out=()):
-    return {**{(False, it.index): noise_floor(it).value for it in items},
-            **{(True, it.index): noise_floor(it).value for it in held_out}}
+    return {**{(False, it.attrs["scene"], it.index): noise_floor(it).value for it in items},
+            **{(True, it.attrs["scene"], it.index): noise_floor(it).value for it in held_out}}
 
 
 def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):

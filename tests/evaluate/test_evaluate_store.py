@@ -4,16 +4,12 @@ import numpy as np
 import pytest
 
 from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.heldout import store_dataset
-from pipeline.evaluate.heldout_spaces import held_out_spaces
 from pipeline.evaluate.methods import NOISY
 from pipeline.evaluate.run import aggregate, evaluate
 from pipeline.evaluate.stress import CORRUPTIONS
 from pipeline.evaluate.summary import headline_markdown
 from pipeline.store import DatasetStore
-from schemas.io import SpecError
 from schemas.report import EvaluationReport
-from schemas.run import EvaluationConfig
 
 pytestmark = pytest.mark.pipeline_data
 
@@ -23,7 +19,7 @@ def test_evaluate_noisy_on_tiny_store(tiny_store):
     items = [store.read_item(i) for i in store.complete_items(split="test")]
     assert items and all(it.split == "test" for it in items)
     per_item, _ = evaluate(items, [NOISY])
-    rows = aggregate(per_item, {(False, it.index): noise_floor(it).value for it in items}, {})
+    rows = aggregate(per_item, {(False, it.attrs["scene"], it.index): noise_floor(it).value for it in items}, {})
     assert sum(r.n_items for r in rows) == sum(len(it.total_spps) for it in items)
     for r in rows:
         assert all(np.isfinite([r.relmse, r.mse, r.mape, r.ssim, r.psnr, r.flip])) and r.nonfinite_items == 0
@@ -32,18 +28,6 @@ def test_evaluate_noisy_on_tiny_store(tiny_store):
     assert by_spp[-1][1] < by_spp[0][1]  # more samples, closer to the reference
     # the floor scales the top rung's own error (16 spp) to the reference's 256 spp
     assert by_spp[-1][2] == pytest.approx(by_spp[-1][1] * 16 / 256, rel=0.5)
-
-
-def test_held_out_spaces_are_checked(tiny_store, tmp_path):
-    store = store_dataset(DatasetStore(tiny_store))
-    (default,) = held_out_spaces(EvaluationConfig(), store)
-    assert default.space.scene != "living_room" and "built-in scene" in default.description
-    with pytest.raises(SpecError, match=r"held_out_spaces.0: 'nowhere.yaml' not found \(looked in"):
-        held_out_spaces(EvaluationConfig(held_out_spaces=["nowhere.yaml"]), store)
-    with pytest.raises(SpecError, match="scene 'living_room' is in the dataset"):
-        held_out_spaces(EvaluationConfig(held_out_spaces=["perturbations/living_room.yaml"]), store, tmp_path)
-    (kitchen,) = held_out_spaces(EvaluationConfig(held_out_spaces=["perturbations/kitchen.yaml"]), store, tmp_path)
-    assert kitchen.space.scene == "kitchen"  # not beside the config: found under configs/
 
 
 def test_evaluate_store_writes_every_section(store_report):
