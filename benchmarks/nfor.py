@@ -30,12 +30,15 @@ full-buffer mean, (var_A + var_B) / 4, Tungsten's convention; depth is divided b
 (its variance by the square), as ours does itself.
 
 Times are wall seconds of the filter alone, medians over ``--repeats`` alternating rounds, at 1 and
-2 threads (torch intra-op threads for ours, pool threads for Tungsten's).
+2 threads (``torch.set_num_threads`` for ours: NFOR's block workers; pool threads for Tungsten's),
+and CPU seconds at 1 thread (``time.process_time`` for ours, ``std::clock`` in the driver, printed
+as ``Filter CPU time: <seconds>s``): on a shared, loaded machine wall times are mostly noise.
 
     .venv/bin/python benchmarks/nfor.py [--quick] [--npz IN.npz | --write-npz OUT.npz] [--tungsten BIN]
-Last stdout line: {"ratio_vs_tungsten", "ratio_vs_tungsten_2t", "relmse_ratio", "ours_s_per_mpx_1t",
-                   "ours_s_per_mpx_2t", "tungsten_s_per_mpx_1t", "tungsten_s_per_mpx_2t", "ours_relmse",
-                   "tungsten_relmse", "size", "spp", "rows", "reference_spp", "peak_rss_mb"}
+Last stdout line: {"ratio_vs_tungsten", "ratio_vs_tungsten_2t", "ratio_vs_tungsten_cpu", "relmse_ratio",
+                   "ours_s_per_mpx_1t", "ours_s_per_mpx_2t", "ours_s_per_mpx_cpu1", "tungsten_s_per_mpx_1t",
+                   "tungsten_s_per_mpx_2t", "tungsten_s_per_mpx_cpu1", "ours_relmse", "tungsten_relmse",
+                   "size", "spp", "rows", "reference_spp", "peak_rss_mb"}
 (``ratio_*``: our time / Tungsten's; ``relmse_ratio``: our relMSE / Tungsten's; Tungsten's fields
 and the ratios are null without ``--tungsten``, relMSE fields without a reference; ``rows``: the
 per-spp table of the rendering modes, [] with ``--npz``).
@@ -111,14 +114,16 @@ def _read_rgb_exr(path: Path) -> np.ndarray:
         return np.stack([ch[n].pixels for n in "RGB"], axis=-1).astype(np.float32)
 
 
-def run_tungsten(binary: str, folder: Path, threads: int) -> tuple[float, np.ndarray]:
-    """Tungsten's filter seconds (as it prints them) and its result (H, W, 3)."""
+def run_tungsten(binary: str, folder: Path, threads: int) -> tuple[float, float | None, np.ndarray]:
+    """Tungsten's filter wall and CPU seconds (as the driver prints them; CPU None when it does
+    not) and its result (H, W, 3)."""
     out = folder / f"tungsten_{threads}t.exr"
     proc = subprocess.run([binary, str(folder), str(threads), str(out)], capture_output=True, text=True, check=True)
-    seconds = re.search(r"Filter time: ([0-9.]+)s", proc.stdout)
-    if not seconds:
+    wall = re.search(r"Filter time: ([0-9.]+)s", proc.stdout)
+    cpu = re.search(r"Filter CPU time: ([0-9.]+)s", proc.stdout)
+    if not wall:
         raise SystemExit(f"{binary} printed no 'Filter time': {proc.stdout[-500:]} {proc.stderr[-500:]}")
-    return float(seconds.group(1)), _read_rgb_exr(out)
+    return float(wall.group(1)), float(cpu.group(1)) if cpu else None, _read_rgb_exr(out)
 
 
 def render_item(size: int, item: int, ref_spp: int):
@@ -171,7 +176,8 @@ def spp_rows(ladder, reference: np.ndarray) -> list[dict]:
 
 def compare(a: dict, b: dict, reference: np.ndarray | None, tungsten: str | None, folder: Path | None,
             repeats: int) -> dict:
-    """Ours and Tungsten's at 1 and 2 threads, alternating rounds: medians in s/Mpx, relMSE."""
+    """Ours and Tungsten's at 1 and 2 threads, alternating rounds: medians in s/Mpx (wall, and CPU
+    at 1 thread), relMSE."""
     import torch
 
     from pipeline.evaluate.metrics import relmse
@@ -180,27 +186,32 @@ def compare(a: dict, b: dict, reference: np.ndarray | None, tungsten: str | None
     mpx = a["color"].shape[0] * a["color"].shape[1] / 1e6
     if tungsten:
         write_tungsten_exrs(a, b, folder)
-    times: dict[tuple[str, int], list[float]] = {}
+    times: dict[tuple[str, int | str], list[float]] = {}
     results = {}
     for _ in range(repeats):
         for n in THREADS:
             torch.set_num_threads(n)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             results["ours"] = nfor(a, b, device="cpu").color
             times.setdefault(("ours", n), []).append(time.perf_counter() - t0)
+            if n == 1:
+                times.setdefault(("ours", "cpu1"), []).append(time.process_time() - c0)
             if tungsten:
-                seconds, results["tungsten"] = run_tungsten(tungsten, folder, n)
-                times.setdefault(("tungsten", n), []).append(seconds)
+                wall, cpu, results["tungsten"] = run_tungsten(tungsten, folder, n)
+                times.setdefault(("tungsten", n), []).append(wall)
+                if cpu is not None and n == 1:
+                    times.setdefault(("tungsten", "cpu1"), []).append(cpu)
     s_per_mpx = {key: statistics.median(v) / mpx for key, v in times.items()}
     err = {k: (relmse(v, reference) if reference is not None else None) for k, v in results.items()}
     ratio = (lambda n: round(s_per_mpx[("ours", n)] / s_per_mpx[("tungsten", n)], 3)) if tungsten else None
     out = {"ratio_vs_tungsten": ratio(1) if ratio else None, "ratio_vs_tungsten_2t": ratio(2) if ratio else None,
+           "ratio_vs_tungsten_cpu": (ratio("cpu1") if ratio and ("tungsten", "cpu1") in s_per_mpx else None),
            "relmse_ratio": (round(err["ours"] / err["tungsten"], 3)
                             if tungsten and reference is not None else None)}
     for who in ("ours", "tungsten"):
-        for n in THREADS:
+        for n in (*THREADS, "cpu1"):
             v = s_per_mpx.get((who, n))
-            out[f"{who}_s_per_mpx_{n}t"] = round(v, 2) if v is not None else None
+            out[f"{who}_s_per_mpx_{n if n == 'cpu1' else f'{n}t'}"] = round(v, 2) if v is not None else None
         out[f"{who}_relmse"] = round(err[who], 6) if err.get(who) is not None else None
     print(f"ours {out['ours_s_per_mpx_1t']} / {out['ours_s_per_mpx_2t']} s/Mpx (1 / 2 threads), relMSE "
           f"{out['ours_relmse']}; tungsten {out['tungsten_s_per_mpx_1t']} / {out['tungsten_s_per_mpx_2t']} s/Mpx, "

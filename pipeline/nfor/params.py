@@ -23,7 +23,9 @@ class NforParams:
     MSE estimates and of the selection map (§5.3). ``final_features``, ``final_bandwidth``:
     second pass (§5.4). ``ridge``: relative ridge added to the unit-diagonal (Jacobi-scaled)
     normal equations of every regression window. ``tile``: side in pixels of the block of
-    output pixels processed at once; it bounds peak memory and does not change the result."""
+    output pixels processed at once (a unit of work for ``workers.map_blocks``); it bounds peak
+    memory and does not change the result. 64 is about 15% faster than 32 (less halo, fewer
+    calls) at about 40 MB of block temporaries per worker thread."""
 
     prefilter: NlMeansParams = NlMeansParams(patch_radius=3, window_radius=5, k=0.5)
     regression_patch_radius: int = 3
@@ -33,7 +35,7 @@ class NforParams:
     final_features: NlMeansParams = NlMeansParams(patch_radius=3, window_radius=2, k=0.5)
     final_bandwidth: float = 1.0
     ridge: float = 1e-4
-    tile: int = 32
+    tile: int = 64
 
     def __post_init__(self) -> None:
         if self.tile < 1:

@@ -36,15 +36,14 @@ def solve_normal_equations(a: torch.Tensor, b: torch.Tensor, ridge: float) -> tu
     constant over the window are dropped, ``ridge`` is added to the diagonal except the
     intercept's, and the system is solved by Cholesky; where that fails (not positive
     definite), by the pseudo-inverse."""
-    a64, b64 = a.double(), b.double()
+    a64, b64 = a.to(torch.float64, copy=True), b.to(torch.float64, copy=True)  # scaled in place below
     diag = a64.diagonal(dim1=-2, dim2=-1)
     active = diag > CONSTANT_COLUMN_TOL * diag[:, :1]
     inv_scale = torch.where(active, diag.rsqrt(), 0.0)  # diag >= 0: a sum of squares
-    scaled = a64 * (inv_scale[:, :, None] * inv_scale[:, None, :])
-    ridges = torch.full((a.shape[-1],), ridge, dtype=a64.dtype, device=a64.device)
-    ridges[0] = 0.0  # the intercept is not shrunk: a constant colour stays exact
-    scaled.diagonal(dim1=-2, dim2=-1).copy_(active * ridges + 1.0)  # unit diagonal + ridge; dropped: 1
-    rhs = b64 * inv_scale[:, :, None]
+    scaled = a64.mul_(inv_scale[:, :, None]).mul_(inv_scale[:, None, :])
+    # unit diagonal + ridge (not on the intercept: a constant colour stays exact); dropped: 1
+    scaled.diagonal(dim1=-2, dim2=-1).copy_(active * _ridges(ridge, a.shape[-1], a64.device)).add_(1.0)
+    rhs = b64.mul_(inv_scale[:, :, None])
     chol, info = torch.linalg.cholesky_ex(scaled)
     z = torch.cholesky_solve(rhs, chol)
     n_failed = int(torch.count_nonzero(info))
@@ -53,4 +52,11 @@ def solve_normal_equations(a: torch.Tensor, b: torch.Tensor, ridge: float) -> tu
         z[failed] = torch.linalg.pinv(scaled[failed], hermitian=True) @ rhs[failed]
     stats = SolveStats(windows=a.shape[0], constant_columns=a.shape[0] - int(active.all(dim=1).sum()),
                        fallbacks=n_failed)
-    return (z * inv_scale[:, :, None]).to(b.dtype), stats
+    return z.mul_(inv_scale[:, :, None]).to(b.dtype), stats
+
+
+def _ridges(ridge: float, d: int, device: torch.device) -> torch.Tensor:
+    """(d,) float64: ``ridge`` on every diagonal element but the intercept's."""
+    out = torch.full((d,), ridge, dtype=torch.float64, device=device)
+    out[0] = 0.0
+    return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
@@ -25,12 +26,13 @@ _POOL: contextvars.ContextVar[ThreadPoolExecutor | None] = contextvars.ContextVa
 @contextlib.contextmanager
 def tile_workers(threads: int) -> Iterator[None]:
     """Inside the block, ``map_blocks`` runs on ``threads`` worker threads (``threads`` <= 1:
-    inline); torch's intra-op threads are 1 meanwhile (a process-wide setting), then restored."""
+    inline). torch's intra-op threads are 1 meanwhile (a process-wide setting: two threads of
+    ops, each with its own OpenMP team, would oversubscribe the cores), and restored when the
+    last of the blocks running at once in this process ends."""
     if threads <= 1:
         yield
         return
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+    _single_threaded_torch(True)
     try:
         with ThreadPoolExecutor(threads, thread_name_prefix="nfor-block") as pool:
             token = _POOL.set(pool)
@@ -39,7 +41,28 @@ def tile_workers(threads: int) -> Iterator[None]:
             finally:
                 _POOL.reset(token)
     finally:
-        torch.set_num_threads(before)
+        _single_threaded_torch(False)
+
+
+_STATE = threading.Lock()
+_users = 0
+_saved_threads = 1
+
+
+def _single_threaded_torch(enter: bool) -> None:
+    """Counted: the first ``tile_workers`` to start saves torch's thread count and sets 1, the last
+    to end restores it."""
+    global _users, _saved_threads
+    with _STATE:
+        if enter:
+            if _users == 0:
+                _saved_threads = torch.get_num_threads()
+                torch.set_num_threads(1)
+            _users += 1
+        else:
+            _users -= 1
+            if _users == 0:
+                torch.set_num_threads(_saved_threads)
 
 
 def map_blocks(fn: Callable[[T], R], jobs: Iterable[T]) -> Iterator[R]:

@@ -35,3 +35,18 @@ def test_nfor_on_worker_threads_equals_nfor_inline():
     np.testing.assert_array_equal(pooled.color, inline.color)
     np.testing.assert_array_equal(pooled.color_a, inline.color_a)
     assert pooled.stats["solver"] == inline.stats["solver"]
+
+
+def test_overlapping_blocks_in_two_threads_restore_the_thread_count_when_both_end():
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(4)
+        first, second = tile_workers(2), tile_workers(2)
+        first.__enter__()
+        second.__enter__()
+        first.__exit__(None, None, None)
+        assert torch.get_num_threads() == 1  # the second is still running single-threaded ops
+        second.__exit__(None, None, None)
+        assert torch.get_num_threads() == 4
+    finally:
+        torch.set_num_threads(before)
