@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from schemas.report import ALL_SCENES, FAILURES, VERDICTS, EvaluationReport, ResultRow
+from schemas.report import ALL_SCENES, FAILURES, VERDICTS, EvaluationReport, ResultRow, StabilityRow
 
 #: Non-model methods in the headline, where the report has them (models are always shown).
 HEADLINE_METHODS = ("noisy", "nfor", "oidn-high-clean")
@@ -65,7 +65,7 @@ def verdict_counts(report: EvaluationReport) -> dict[str, Counter]:
     return out
 
 
-def denoiser_cells(report: EvaluationReport) -> list:
+def denoiser_cells(report: EvaluationReport) -> list[StabilityRow]:
     """Stability rows of every method but the noisy input (the input is the yardstick)."""
     inputs = {m.name for m in report.methods if m.family == "input"}
     return [r for r in report.stability if r.method not in inputs]
