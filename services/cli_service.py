@@ -78,8 +78,8 @@ def serve(
                                        "in-flight flow runs may still finish before they are stopped and "
                                        "marked Crashed (a second signal stops them at once)"),
     scene_root: list[Path] = typer.Option([], "--scene-root", help="directory whose scene files submitted "
-                                          "specs may name (repeat); built-in scenes are always allowed, "
-                                          "nothing else is"),
+                                          "specs may name (repeat); built-in scenes and the shipped configs/ "
+                                          "are always allowed, nothing else is"),
     http_port: int | None = typer.Option(None, "--http-port", min=1, max=65535, help="serve /health and the "
                                          "reports under --workdir (/files/...) on this port; artifacts link "
                                          "to them"),

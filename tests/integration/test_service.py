@@ -8,7 +8,7 @@ import pytest
 
 from tests.conftest import tiny_config
 from tests.flows.store_compare import assert_same_items
-from tests.integration.conftest import MCDP, REPO, wait_until
+from tests.integration.conftest import MCDP, REPO, ZOMBIE_AFTER_S, wait_until
 
 UUID_RE = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
@@ -85,7 +85,8 @@ def _final_state(server, run_id: str) -> tuple[str, str]:
 def test_registration_is_idempotent_and_creates_automations_and_locked_pools(served):
     from prefect.client.orchestration import get_client
 
-    res = served.server.mcdp("serve", "--no-work", "--workdir", str(served.root), "--zombie-after", "60")
+    res = served.server.mcdp("serve", "--no-work", "--config", str(served.root / "ui.json"), "--workdir",
+                             str(served.root), "--zombie-after", str(ZOMBIE_AFTER_S))
     assert res.returncode == 0, res.stderr
     assert "created" not in res.stderr and "updated" not in res.stderr, res.stderr  # all there, unchanged
 
@@ -103,12 +104,14 @@ def test_registration_is_idempotent_and_creates_automations_and_locked_pools(ser
     assert "IntegrityError" not in served.server.log.read_text()
 
 
-def test_job_variables_beyond_working_dir_are_refused_by_the_server(served):
+def test_job_variables_beyond_working_dir_are_refused_by_the_server(served, tmp_path):
     from prefect.deployments import run_deployment
     from prefect.exceptions import PrefectHTTPStatusError
 
+    config = tiny_config(tmp_path / "work", name="jobvars").model_dump(mode="json")
+
     async def create():
-        return await run_deployment("generate-dataset/generate-dataset", parameters={},
+        return await run_deployment("generate-dataset/generate-dataset", parameters={"config": config},
                                     job_variables={"command": "echo pwned"}, timeout=0)
 
     with pytest.raises(PrefectHTTPStatusError, match="command"):

@@ -56,14 +56,12 @@ def test_sigterm_marks_the_run_crashed_and_it_resumes_on_another_worker(register
                                                                         tmp_path):
     worker = start_worker("--pool", "cpu")
     run_id, store = _submit(registered, tmp_path, "term")
-    wait_until(lambda: _state(registered, run_id) == "Running", 120, "the run to start")
-    start_worker("--pool", "cpu")  # idle until the run is resubmitted
     wait_until(lambda: _complete(store) >= 1, 240, "the first rendered item")
     worker.proc.terminate()
     assert worker.proc.wait(timeout=60) == 0, worker.output()[-3000:]
     assert f"stopping 1 flow run(s) still running: {run_id}" in worker.output()
-    partial = _complete(store)
-    assert 1 <= partial < 5, "the run was not stopped mid-way"
+    assert 1 <= _complete(store) < 5, "the run was not stopped mid-way"
+    start_worker("--pool", "cpu")
     history = _resumed_to_completion(registered, run_id, store, tiny_store)
     assert _crashed_then_resubmitted(history), history
 
