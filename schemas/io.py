@@ -130,8 +130,8 @@ def _beside(config: str | Path, value: str) -> Path:
 
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
     """Load and validate a spec/config file. Relative paths in it resolve against the file's
-    directory: a run config's space paths, ``work_dir`` and ``training.init_from``, a space's
-    ``scene`` / ``scene_root``."""
+    directory: a run config's space paths, ``work_dir``, ``training.init_from``, evaluated model
+    paths and held-out spaces that exist there, a space's ``scene`` / ``scene_root``."""
     model = parse(load_document(path), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
@@ -139,6 +139,12 @@ def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
         model.work_dir = str(_beside(path, model.work_dir))
         if model.training.init_from is not None:
             model.training.init_from = str(_beside(path, model.training.init_from))
+        ev = model.evaluation
+        for spec in ev.models:
+            spec.path = str(_beside(path, spec.path))
+        if ev.held_out_spaces:  # a held-out space next to the config wins; otherwise it is looked up in configs/
+            ev.held_out_spaces = [str(_beside(path, s)) if _beside(path, s).is_file() else s
+                                  for s in ev.held_out_spaces]
         for n, entry in enumerate(model.dataset.spaces):
             if isinstance(entry.space, PerturbationSpace):
                 entry.space = entry.space.anchored(Path(path).parent)

@@ -31,7 +31,7 @@ def _spp_below(spp: int, maximum: int, what: str, pixels: int) -> int:
 
 
 class ReferenceSettings(StrictModel):
-    """How items' references are made (the seed's design). ``kind`` applies to training items:
+    """How items' references are made (as the KPCN thesis, Vogels 2016, makes them). ``kind`` applies to training items:
     ``nfor`` (default: NFOR of two fresh half buffers at 2x the top ladder rung each; cheap, and
     only ever trained on) or ``path_traced``. Validation and test items (what models are selected
     and reported on) always get a path-traced reference. A path-traced reference's spp is chosen

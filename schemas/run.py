@@ -95,7 +95,7 @@ ARCHITECTURE_FIELDS = ("feature_set", "color_features", "normalization", "backbo
 
 
 class TrainingConfig(StrictModel):
-    """One configurable denoiser family (seed ch. 4, 5, 7) and how to train it."""
+    """One configurable denoiser family and how to train it."""
 
     feature_set: FeatureSet = Field("full", description="inputs: every buffer with variances ('full'), or "
                                                         "colour + albedo + normal ('albedo_normal')")
@@ -104,7 +104,7 @@ class TrainingConfig(StrictModel):
     normalization: Literal["standardize", "zca"] = Field("standardize", description="per-feature or ZCA whitening")
     backbone: Literal["blocks", "unet"] = Field("blocks", description="m x n block network or OIDN-style U-Net")
     block: Literal["basic", "bottleneck"] = Field(
-        "basic", description="two 3x3 convs, or the seed's C -> C/2 -> C/2 -> C/2 -> C block")
+        "basic", description="two 3x3 convs, or the KPCN thesis' C -> C/2 -> C/2 -> C/2 -> C block")
     residual: bool = Field(True, description="blocks add their input to their output")
     blocks: int = Field(2, ge=1, le=32, description="unique blocks per multi-block (n)")
     repeats: int = Field(1, ge=1, le=16, description="passes through the multi-block, sharing weights (m)")

@@ -1,4 +1,4 @@
-"""Perturbation space: the per-scene space that dataset items are sampled from (seed ch. 6.2).
+"""Perturbation space: the per-scene space that dataset items are sampled from.
 
 Units: metres and Mitsuba world axes (Y up) for positions, degrees for angles, linear RGB in
 [0, 1] for colours, kelvin for colour temperatures. Texture periods of the material families are

@@ -1,4 +1,4 @@
-"""Feature cross-prefiltering (NFOR §5.1)."""
+"""Feature cross-prefiltering (Bitterli et al. 2016, §5.1)."""
 from __future__ import annotations
 
 import torch

@@ -1,4 +1,4 @@
-"""Collaborative first-order regression (NFOR §5.2): per pixel, a weighted least-squares fit of
+"""Collaborative first-order regression (Bitterli et al. 2016, §5.2): per pixel, a weighted least-squares fit of
 the colour over its (2R + 1)^2 window on [1, dx, dy, f - f(centre)], reconstructed at every
 window pixel and averaged with the same weights over all the windows covering a pixel.
 

@@ -1,4 +1,4 @@
-"""Second filter pass (NFOR §5.4): one more regression from the first pass's halves."""
+"""Second filter pass (Bitterli et al. 2016, §5.4): one more regression from the first pass's halves."""
 from __future__ import annotations
 
 import torch

@@ -1,4 +1,4 @@
-"""Bandwidth candidates, their MSE estimates and the per-pixel selection between them (NFOR §5.3)."""
+"""Bandwidth candidates, their MSE estimates and the per-pixel selection between them (Bitterli et al. 2016, §5.3)."""
 from __future__ import annotations
 
 import torch

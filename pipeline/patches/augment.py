@@ -1,4 +1,4 @@
-"""Post-rendering augmentation (seed §6.4): colour swapping, horizontal mirroring, normal swapping,
+"""Post-rendering augmentation (Vogels 2016, §6.4): colour swapping, horizontal mirroring, normal swapping,
 optionally quarter-turn rotations.
 
 Buffers are dicts name -> (..., H, W, C) float32 arrays (an image (H, W, C) or a stack of patches

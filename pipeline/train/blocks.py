@@ -1,4 +1,4 @@
-"""Network bodies (seed §4.2, §7): the m x n block network and an OIDN-style U-Net.
+"""Network bodies (Vogels 2016, §4.2, §7): the m x n block network and an OIDN-style U-Net.
 
 Both map standardised features (N, C_in, H, W) to (N, out_channels, H, W) and state ``radius``
 (how many pixels away an output can read, an upper bound) and ``alignment`` (H and W must be
@@ -19,7 +19,7 @@ def conv(cin: int, cout: int, k: int = 3) -> nn.Conv2d:
 
 class Block(nn.Module):
     """f(x) = convs with a ReLU between them; output ReLU(x + f(x)) if ``residual`` else ReLU(f(x)).
-    'basic': 3x3 C -> C, 3x3 C -> C. 'bottleneck' (seed §7, ResNet's lower internal width):
+    'basic': 3x3 C -> C, 3x3 C -> C. 'bottleneck' (Vogels 2016, §7, ResNet's lower internal width):
     1x1 C -> C/2, 3x3 C/2 -> C/2, 3x3 C/2 -> C/2, 1x1 C/2 -> C (64 -> 32 -> 32 -> 32 -> 64)."""
 
     radius = 2

@@ -1,5 +1,5 @@
 """Loss curves of a run: ``loss.json`` (per-step training loss and phase, validations, summary)
-and ``loss.png`` (training loss with a rolling mean of 10, as in the seed's plots, and validation
+and ``loss.png`` (training loss with a rolling mean of 10, as in the KPCN thesis' plots (Vogels 2016), and validation
 relMSE)."""
 from __future__ import annotations
 

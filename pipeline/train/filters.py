@@ -1,4 +1,4 @@
-"""Separable Gaussian filtering and the factor-2 resampling of multi-scale denoising (seed §5).
+"""Separable Gaussian filtering and the factor-2 resampling of multi-scale denoising (Vogels 2016, §5).
 
 Tensors are (N, C, H, W); every channel is filtered alike, borders replicate.
 """
@@ -30,7 +30,7 @@ def separable(x: torch.Tensor, taps: torch.Tensor, stride: int = 1) -> torch.Ten
 
 def downsample(x: torch.Tensor, variance: bool = False) -> torch.Tensor:
     """Gaussian pre-filter, keep every other pixel. A variance of independent pixels goes through
-    the squared weights (seed §5.2)."""
+    the squared weights (Vogels 2016, §5.2)."""
     taps = gaussian_taps(DOWN_SIGMA, DOWN_RADIUS, x)
     return separable(x, taps * taps if variance else taps, stride=2)
 

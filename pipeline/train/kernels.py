@@ -1,4 +1,4 @@
-"""Per-pixel kernels (kernel-predicting reconstruction, seed §4.3.2): normalisation and application.
+"""Per-pixel kernels (kernel-predicting reconstruction, Vogels 2016, §4.3.2): normalisation and application.
 
 Kernels are (N, k*k, H, W): channel j = dy * k + dx weights the neighbour at offset
 (dy - k // 2, dx - k // 2), the order of ``F.unfold``. Colour is linear (N, C, H, W).

@@ -1,5 +1,5 @@
 """Training losses on linear HDR (N, 3, H, W) tensors, ``x`` the prediction, ``y`` the reference
-(seed Table 4.1, §4.4.2): per-pixel MSE, L1, relative MSE (MrSE) and MAPE, averaged over pixels
+(Vogels 2016, table 4.1, §4.4.2): per-pixel MSE, L1, relative MSE (MrSE) and MAPE, averaged over pixels
 and channels; structured 1 - SSIM and 1 - MS-SSIM (``ssim``)."""
 from __future__ import annotations
 

@@ -5,7 +5,7 @@
 (buffers of the state dict, fitted before training) -> body (``BlockStack`` m x n network or
 ``UNet``) -> ``Reconstruction`` (kernel or direct, optionally factorised). With ``scales`` > 1 the
 buffers form a Gaussian pyramid (variances through squared weights) and each scale has its own
-network; 'sequential' (seed eq. 5.2) denoises the coarsest scale first and adds each scale's
+network; 'sequential' (Vogels 2016, eq. 5.2) denoises the coarsest scale first and adds each scale's
 up-sampled correction (output - input) to the next finer colour; 'parallel' (eq. 5.1) denoises
 every scale alone and replaces each output's low frequencies by the coarser reconstruction.
 Inputs are padded (replicate) to a multiple of ``alignment`` and the output cropped back.

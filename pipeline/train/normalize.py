@@ -1,4 +1,4 @@
-"""Feature normalisation with training-set statistics (seed §4.1.2 standardisation, §4.1.3 ZCA).
+"""Feature normalisation with training-set statistics (Vogels 2016, §4.1.2 standardisation, §4.1.3 ZCA).
 
 Statistics come from a stream of (N, C, H, W) feature batches in two passes (the mean, then the
 covariance of the centred values) accumulated in float64, every pixel one observation. The

@@ -1,4 +1,4 @@
-"""Reconstruction (seed §4.3): from the body's features to a linear HDR colour (N, 3, H, W).
+"""Reconstruction (Vogels 2016, §4.3): from the body's features to a linear HDR colour (N, 3, H, W).
 
 'kernel': a 1x1 conv predicts k*k weights per pixel, normalised (``kernels.normalize_kernels``)
 and applied to the noisy colour. 'direct': a 1x1 conv predicts a correction of the noisy colour

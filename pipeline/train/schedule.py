@@ -1,4 +1,4 @@
-"""Learning rate and loss over a run: pre-training, then optional fine-tuning (seed §4.4.2, §7.5).
+"""Learning rate and loss over a run: pre-training, then optional fine-tuning (Vogels 2016, §4.4.2, §7.5).
 
 Progress p = step / total_steps, or, with a time budget, max(that, elapsed / budget); the run
 ends at p = 1. Pre-training covers p < steps / total_steps with ``loss`` at ``learning_rate``,

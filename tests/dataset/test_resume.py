@@ -9,7 +9,7 @@ import time
 import zarr
 
 from pipeline.dataset import build_dataset, missing_items
-from pipeline.store import DatasetStore
+from pipeline.store import DatasetStore, StoreError
 from tests.conftest import REPO
 
 VOLATILE = {"timings_s"}
@@ -26,6 +26,14 @@ def _contents(path: str) -> dict:
     return out
 
 
+def _complete(path: str) -> list[int]:
+    """Complete items of the store at ``path``; none while it is still being created."""
+    try:
+        return DatasetStore(path).complete_items()
+    except StoreError:
+        return []
+
+
 def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_path):
     cfg_path = tmp_path / "run.json"
     cfg_path.write_text(tiny_run_config.model_dump_json())
@@ -35,7 +43,7 @@ def test_killed_run_resumes_to_identical_store(tiny_run_config, tiny_store, tmp_
                             env={**os.environ, "PYTHONPATH": str(REPO)})
     deadline = time.time() + 240
     while time.time() < deadline and proc.poll() is None:
-        if os.path.exists(store_path) and DatasetStore(store_path).complete_items():  # kill at the first
+        if _complete(store_path):  # kill at the first complete item
             break
         time.sleep(0.02)
     assert proc.poll() is None, f"run ended before it could be killed: {proc.stderr.read().decode()[-2000:]}"
