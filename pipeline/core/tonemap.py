@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Exponent of the metrics' tone map (also the training losses', ``pipeline.train.ssim``).
+METRIC_GAMMA = 2.2
 #: Display colour of a pixel with any non-finite channel (NaN or +-inf).
 NONFINITE_RGB = np.array([255, 0, 255], dtype=np.uint8)
 
 
 def metric_tonemap(img: np.ndarray) -> np.ndarray:
     """(H, W, C) linear HDR -> float64 in [0, 1]: ``clip(x, 0, 1) ** (1 / 2.2)``."""
-    return np.clip(np.asarray(img, dtype=np.float64), 0.0, 1.0) ** (1.0 / 2.2)
+    return np.clip(np.asarray(img, dtype=np.float64), 0.0, 1.0) ** (1.0 / METRIC_GAMMA)
 
 
 def srgb_oetf(v: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Separable Gaussian filtering and the factor-2 resampling of multi-scale denoising (Vogels 2016, §5).
 
-Tensors are (N, C, H, W); every channel is filtered alike, borders replicate.
+Tensors are (N, C, H, W); every channel is filtered alike, borders replicate (or as asked).
 """
 from __future__ import annotations
 
@@ -18,14 +18,18 @@ def gaussian_taps(sigma: float, radius: int, like: torch.Tensor) -> torch.Tensor
     return taps / taps.sum()
 
 
-def separable(x: torch.Tensor, taps: torch.Tensor, stride: int = 1) -> torch.Tensor:
-    """Convolve W then H with the 1-D ``taps`` (odd length), replicate padding, then keep every
-    ``stride``-th pixel: (N, C, ceil(H / stride), ceil(W / stride))."""
+def separable(x: torch.Tensor, taps: torch.Tensor, stride: int = 1, padding: str | None = "replicate"
+              ) -> torch.Tensor:
+    """Convolve W then H with the 1-D ``taps`` (odd length), then keep every ``stride``-th pixel:
+    (N, C, ceil(H / stride), ceil(W / stride)) with ``padding`` ('replicate', 'reflect', ...);
+    ``padding`` None keeps only the pixels whose window lies inside: (N, C, H - 2r, W - 2r)."""
     c, r = x.shape[1], len(taps) // 2
-    x = F.conv2d(F.pad(x, (r, r, 0, 0), mode="replicate"), taps.view(1, 1, 1, -1).expand(c, 1, 1, -1),
-                 stride=(1, stride), groups=c)
-    return F.conv2d(F.pad(x, (0, 0, r, r), mode="replicate"), taps.view(1, 1, -1, 1).expand(c, 1, -1, 1),
-                    stride=(stride, 1), groups=c)
+
+    def pad(t: torch.Tensor, sides: tuple[int, int, int, int]) -> torch.Tensor:
+        return t if padding is None else F.pad(t, sides, mode=padding)
+
+    x = F.conv2d(pad(x, (r, r, 0, 0)), taps.view(1, 1, 1, -1).expand(c, 1, 1, -1), stride=(1, stride), groups=c)
+    return F.conv2d(pad(x, (0, 0, r, r)), taps.view(1, 1, -1, 1).expand(c, 1, -1, 1), stride=(stride, 1), groups=c)
 
 
 def downsample(x: torch.Tensor, variance: bool = False) -> torch.Tensor:

@@ -12,6 +12,9 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from pipeline.core.tonemap import METRIC_GAMMA
+from pipeline.train.filters import gaussian_taps, separable
+
 SIGMA, RADIUS = 1.5, 5
 K1, K2 = 0.01, 0.03
 TONEMAP_FLOOR = 1e-4
@@ -21,19 +24,14 @@ MS_FLOOR = 1e-6
 
 
 def tonemap(x: torch.Tensor) -> torch.Tensor:
-    return x.clamp(TONEMAP_FLOOR, 1.0).pow(1 / 2.2)
+    """``pipeline.core.tonemap.metric_tonemap`` in torch, floored at ``TONEMAP_FLOOR``."""
+    return x.clamp(TONEMAP_FLOOR, 1.0).pow(1 / METRIC_GAMMA)
 
 
 def _blur(x: torch.Tensor, pad: bool) -> torch.Tensor:
-    t = torch.arange(-RADIUS, RADIUS + 1, dtype=x.dtype, device=x.device)
-    taps = torch.exp(-0.5 * (t / SIGMA) ** 2)
-    taps = taps / taps.sum()
-    c = x.shape[1]
-    if pad:
-        mode = "reflect" if min(x.shape[-2:]) > RADIUS else "replicate"
-        x = F.pad(x, (RADIUS,) * 4, mode=mode)
-    x = F.conv2d(x, taps.view(1, 1, 1, -1).expand(c, 1, 1, -1), groups=c)
-    return F.conv2d(x, taps.view(1, 1, -1, 1).expand(c, 1, -1, 1), groups=c)
+    """The SSIM window: reflect-padded (replicate on tiny images) with ``pad``, else valid only."""
+    padding = ("reflect" if min(x.shape[-2:]) > RADIUS else "replicate") if pad else None
+    return separable(x, gaussian_taps(SIGMA, RADIUS, x), padding=padding)
 
 
 def _terms(x: torch.Tensor, y: torch.Tensor, pad: bool) -> tuple[torch.Tensor, torch.Tensor]:
