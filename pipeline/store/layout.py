@@ -1,9 +1,13 @@
 """Zarr v3 layout of a dataset store (documented in docs/dataset-format.md).
 
-    dataset.zarr/                 attrs: format, layout_version, fingerprint, spec, render, ...
-      items/000017/               attrs: perturbation, split, seeds, timings, nonfinite, ladder,
-                                         reference, fingerprint, checksums, status ("complete"
-                                         is written last)
+    dataset.zarr/                 attrs: format, layout_version, fingerprint (of the render
+                                         settings), render, ladder, resolution, variant,
+                                         versions, spaces, scenes, dataset
+      items/000017/               attrs: index, split, scene, space, space_fingerprint,
+                                         local_index, perturbation, pruning, stage, ladder,
+                                         seeds, reference, nonfinite, timings_s, variant,
+                                         fingerprint, checksums, status ("complete" is
+                                         written last)
         A (L, H, W, 22)           float32 packed half: every buffer's channels, in
                                   ``buffer_names()`` order (attrs: channels, buffers)
         B (L, H, W, 22)
