@@ -49,6 +49,26 @@ class TimingSettings(StrictModel):
     host: str = ""
 
 
+class TrainingSummary(StrictModel):
+    """How a model's training went: the steps it planned and did, and what ended it ('steps',
+    'time_budget' or 'early_stopping')."""
+
+    steps_planned: int | None = Field(None, ge=0)
+    steps_done: int | None = Field(None, ge=0)
+    stopped_by: str | None = None
+    feature_set: str = "full"
+    init_from: str | None = Field(None, description="checkpoint it was fine-tuned from")
+
+    @property
+    def stopped_early(self) -> bool:
+        return self.stopped_by not in (None, "steps")
+
+    def describe(self, method: str) -> str:
+        """One line for the report when training ended before its planned steps."""
+        return (f"{method}: training stopped by {str(self.stopped_by).replace('_', ' ')} after {self.steps_done} of "
+                f"{self.steps_planned} steps (the model is the best validated one by then)")
+
+
 class MethodInfo(StrictModel):
     """One method under evaluation. ``family``: input | baseline | oidn | model; ``device``: where
     it ran (and was timed); ``source``: checkpoint path of a model; ``params`` and
@@ -63,6 +83,7 @@ class MethodInfo(StrictModel):
     params: int | None = Field(None, ge=0)
     flops_per_mpx: float | None = Field(None, ge=0.0)
     same_as: list[str] = Field(default_factory=list)
+    training: TrainingSummary | None = Field(None, description="models only: how their training went")
 
     @property
     def label(self) -> str:

@@ -21,7 +21,7 @@ from pipeline.evaluate.run import Split
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
 from pipeline.train.device import resolve_device
-from schemas.report import MethodInfo
+from schemas.report import MethodInfo, TrainingSummary
 from schemas.run import ModelSpec
 
 
@@ -54,8 +54,12 @@ def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
     """The checkpoint at ``spec.path`` on ``device``, with its size and compute."""
     denoiser = load_denoiser(spec.path, device)
     cost = model_cost(denoiser.cfg)
+    extra = denoiser.extra
+    training = TrainingSummary(steps_planned=extra.get("steps_planned"), steps_done=extra.get("steps"),
+                               stopped_by=extra.get("stopped_by"), feature_set=denoiser.cfg.feature_set,
+                               init_from=(extra.get("init_from") or {}).get("path"))
     info = MethodInfo(name=spec.name, family="model", device=device_name(denoiser.device), source=spec.path,
-                      params=cost.params, flops_per_mpx=cost.flops_per_mpx)
+                      params=cost.params, flops_per_mpx=cost.flops_per_mpx, training=training)
     return Entry(Method(spec.name, denoiser.denoise), info, partial(kernel_split, denoiser))
 
 

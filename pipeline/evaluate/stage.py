@@ -134,8 +134,10 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
                                          for c in cases],
         stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
         model_selection=selection,
-        notes=[] if held else ["no held-out items: the dataset has no test-only scene and "
-                               "evaluation.held_out_spaces is empty"],
+        notes=([] if held else ["no held-out items: the dataset has no test-only scene and "
+                                "evaluation.held_out_spaces is empty"])
+        + [e.info.training.describe(e.method.name) for e in entries
+           if e.info.training is not None and e.info.training.stopped_early],
     )
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))

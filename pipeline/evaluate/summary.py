@@ -96,6 +96,7 @@ def headline_markdown(report: EvaluationReport) -> str:
              f"threads, host {timing.host or 'unknown'}") if timing else f"host {report.host or 'unknown'}"
     lines += ["", f"relMSE on the test items ({h.scene}), mean over items; '~': within the reference noise floor "
               f"of the best (not significant). Time: {timed}.", "", stability_line(report)]
+    lines += [f"\n**Note:** {n}" for n in report.notes]
     chosen = [f"{r.scene}: {r.model}" for r in report.model_selection if r.chosen]
     if chosen:
         lines += ["", "Model size chosen on validation items, per scene: " + ", ".join(chosen) + "."]

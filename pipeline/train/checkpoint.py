@@ -105,11 +105,14 @@ def check_buffers(buffers: Mapping[str, np.ndarray], names: tuple[str, ...] = IN
 class Denoiser:
     """A trained network with its pre-processing statistics, ready for full images."""
 
-    def __init__(self, model: DenoisingNet, cfg: TrainingConfig, steps: int, device: torch.device):
+    def __init__(self, model: DenoisingNet, cfg: TrainingConfig, steps: int, device: torch.device,
+                 extra: dict | None = None):
         self.model = model.to(device).eval()
         self.cfg = cfg
         self.steps = steps
         self.device = device
+        #: The checkpoint's training summary (steps planned and done, how it stopped, validation).
+        self.extra = extra or {}
 
     def denoise(self, buffers: Mapping[str, np.ndarray], tile: int = TILE) -> np.ndarray:
         """Denoised colour (H, W, 3) float32 from full-buffer estimates name -> (H, W, C) float32
@@ -145,4 +148,4 @@ def load_denoiser(path: str, device: str = "cpu") -> Denoiser:
     except RuntimeError as exc:
         raise ValueError(f"{path}: its weights do not fit the network its config describes "
                          f"({str(exc).splitlines()[0][:200]})") from None
-    return Denoiser(model, cfg, int(ckpt["steps"]), resolve_device(device))
+    return Denoiser(model, cfg, int(ckpt["steps"]), resolve_device(device), ckpt.get("extra"))

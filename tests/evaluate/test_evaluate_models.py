@@ -36,3 +36,23 @@ def test_kernel_split_is_none_for_a_factorised_model(synthetic_patches, held_out
     cfg = TINY_TRAINING.model_copy(update={"factorize": True, "steps": 2})
     entry = model_entry(ModelSpec(name="fact", path=train(synthetic_patches, cfg, str(tmp_path / "f"))))
     assert entry.split(held_out.buffers(4), held_out.reference) is None
+
+
+def test_a_model_its_time_budget_stopped_is_flagged_in_the_report(synthetic_patches, store_report, tmp_path):
+    from pipeline.evaluate.catalog import model_entry
+    from pipeline.evaluate.summary import headline_markdown
+    from pipeline.train.loop import train
+    from schemas.report import EvaluationReport
+    from schemas.run import ModelSpec
+    from tests.evaluate.conftest import TINY_TRAINING
+
+    budgeted = train(synthetic_patches, TINY_TRAINING.model_copy(update={"steps": 50, "time_budget_s": 1e-9}),
+                     str(tmp_path / "budgeted"))
+    summary = model_entry(ModelSpec(name="budgeted", path=budgeted)).info.training
+    assert summary.stopped_by == "time_budget" and summary.steps_planned == 50 and summary.steps_done < 50
+    report = EvaluationReport.model_validate_json(open(store_report[1]).read())
+    (run_model,) = (m for m in report.methods if m.family == "model")
+    assert run_model.training.stopped_by == "steps" and run_model.training.steps_done == TINY_TRAINING.steps
+    assert not any("training stopped" in n for n in report.notes)
+    flagged = report.model_copy(update={"notes": [summary.describe("budgeted")]})
+    assert "budgeted: training stopped by time budget after" in headline_markdown(flagged)
