@@ -1,4 +1,5 @@
-"""NFOR parameters (Bitterli et al. 2016), defaulting to the reference implementation's values."""
+"""NFOR parameters (Bitterli et al. 2016), defaulting to the reference implementation's values but
+for the regression weights' patch radius."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,14 +22,17 @@ class NforParams:
     ``prefilter``: feature cross-filtering (§5.1). ``regression_*``: collaborative first-order
     regression (§5.2), one pass per bandwidth in ``bandwidths``. ``mse_filter``: smoothing of the
     MSE estimates and of the selection map (§5.3). ``final_features``, ``final_bandwidth``:
-    second pass (§5.4). ``ridge``: relative ridge added to the unit-diagonal (Jacobi-scaled)
+    second pass (§5.4). ``regression_patch_radius`` is 2 (5 x 5 patches), not the reference's 3:
+    on living-room, kitchen, bathroom and glass renders at 16-256 spp the error was 1-26% lower
+    (living room 32 spp, 128 and 256 px: relMSE 0.87x and 0.90x Tungsten's, against 0.96x and
+    0.95x with 3) and NFOR about 15% faster. ``ridge``: relative ridge added to the unit-diagonal (Jacobi-scaled)
     normal equations of every regression window. ``tile``: side in pixels of the block of
     output pixels processed at once (a unit of work for ``workers.map_blocks``); it bounds peak
     memory and does not change the result. 64 is about 15% faster than 32 (less halo, fewer
     calls) at about 40 MB of block temporaries per worker thread."""
 
     prefilter: NlMeansParams = NlMeansParams(patch_radius=3, window_radius=5, k=0.5)
-    regression_patch_radius: int = 3
+    regression_patch_radius: int = 2
     regression_window_radius: int = 9
     bandwidths: tuple[float, float] = (0.5, 1.0)
     mse_filter: NlMeansParams = NlMeansParams(patch_radius=1, window_radius=9, k=1.0)
