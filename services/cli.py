@@ -233,7 +233,7 @@ def export(store: Path = typer.Argument(..., help="dataset store"),
 
 #: Modules that add their commands through ``register(app)``.
 COMMAND_MODULES = ("services.cli_service", "services.cli_references", "services.cli_denoise", "services.cli_scene",
-                   "services.cli_models")
+                   "services.cli_models", "services.cli_study")
 
 
 def _register_commands() -> None:

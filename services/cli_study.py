@@ -1,0 +1,96 @@
+"""`mcdp study loso|ablation|results`: the evidence of docs/results.md, from a multi-scene run
+config (``configs/library.yaml``): leave-one-scene-out models, an ablation of the library model's
+choices (two seeds each), and the page itself, written from the evaluation report and the
+studies (wired in by ``register``).
+
+Human output goes to stderr; the last stdout line is one JSON object."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from services.console import fail, load_run_config, say, show_progress
+
+REPO = Path(__file__).resolve().parents[1]
+LIBRARY_CONFIG = REPO / "configs" / "library.yaml"
+#: The ablation's variants: name -> changes to the library training config (``patches``: to the
+#: patch settings). 'base' is the library model's own choice.
+ABLATION = {
+    "base": {},
+    "kernel-5": {"kernel_size": 5},
+    "kernel-21": {"kernel_size": 21},
+    "direct": {"reconstruction": "direct"},
+    "blocks-body": {"backbone": "blocks", "blocks": 2, "channels": 32, "scales": 1},
+    "l1-loss": {"loss": "l1"},
+    "patch-32": {"patches": {"size": 32, "per_item": 32}},
+}
+
+
+def _study(kind: str, config: Path, steps: int, seeds: int) -> None:
+    cfg = load_run_config(config, f"mcdp study {kind}")
+    from pipeline.evaluate.study import ablation, leave_one_out, run_study
+    from pipeline.paths import RunPaths
+    from pipeline.store import DatasetStore, StoreError
+
+    paths = RunPaths.of(cfg)
+    try:
+        store = DatasetStore(paths.store)
+    except StoreError as exc:
+        fail(f"{exc}; render it first: mcdp run {config} --until dataset")
+    training = cfg.training.model_copy(update={"steps": steps, "early_stopping_patience": None})
+    runs = (leave_one_out(store, training, cfg.patches) if kind == "loso"
+            else ablation(store, training, cfg.patches, ABLATION, seeds))
+    out = paths.root / "study" / kind
+    with show_progress():
+        results = run_study(paths.store, runs, str(out), cfg.evaluation.trim)
+    say("wrote", "green", f"{out / 'study.json'} ({len(results)} runs)")
+    print(json.dumps({"study": str(out / "study.json"), "runs": len(results)}))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``study`` command group to ``app``."""
+    group = typer.Typer(help="Leave-one-scene-out and ablation studies, and the results page.", no_args_is_help=True)
+
+    @group.command("loso")
+    def loso(config: Path = typer.Argument(LIBRARY_CONFIG, help="multi-scene run config (its store must exist)"),
+             steps: int = typer.Option(3000, "--steps", min=1, help="training steps of each model")) -> None:
+        """Per trained scene, a model trained on every other scene (validated on theirs) and
+        scored on that scene's test items: how the library generalises to a scene it never saw."""
+        _study("loso", config, steps, 1)
+
+    @group.command("ablation")
+    def ablation_cmd(config: Path = typer.Argument(LIBRARY_CONFIG, help="multi-scene run config"),
+                     steps: int = typer.Option(3000, "--steps", min=1, help="training steps of each model"),
+                     seeds: int = typer.Option(2, "--seeds", min=1, help="training seeds per variant")) -> None:
+        """The library model's choices one at a time (kernel size, kernel vs direct prediction,
+        U-Net vs block body, loss, patch size), each with ``--seeds`` seeds, scored on the test
+        items of every trained scene."""
+        _study("ablation", config, steps, seeds)
+
+    @group.command("results")
+    def results(config: Path = typer.Argument(LIBRARY_CONFIG, help="multi-scene run config"),
+                report: Path = typer.Option(..., "--report", help="evaluation report JSON of the library models"),
+                out: Path = typer.Option(REPO / "docs" / "results.md", "--out", help="markdown page to write"),
+                quickstart: Path | None = typer.Option(None, "--quickstart", help="report JSON of `make demo`"),
+                inference: Path | None = typer.Option(None, "--inference", help="JSON of benchmarks/inference.py"),
+                ) -> None:
+        """Write the results page from the library report, the studies found under the run's
+        study/ directory, and optionally the quickstart report and the inference benchmark."""
+        cfg = load_run_config(config, "mcdp study results")
+        from pipeline.evaluate.results_page import write_results_page
+        from pipeline.paths import RunPaths
+
+        for path, option in ((report, "--report"), (quickstart, "--quickstart"), (inference, "--inference")):
+            if path is not None and not path.is_file():
+                fail(f"{option}: no such file: {path}")
+        study = RunPaths.of(cfg).root / "study"
+        page = write_results_page(str(out), str(report), {k: str(study / k / "study.json") for k in ("loso", "ablation")
+                                                           if (study / k / "study.json").is_file()},
+                                  quickstart=str(quickstart) if quickstart else None,
+                                  inference=str(inference) if inference else None)
+        say("wrote", "green", page)
+        print(json.dumps({"page": page}))
+
+    app.add_typer(group, name="study")
