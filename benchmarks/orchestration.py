@@ -1,15 +1,17 @@
-"""Orchestration overhead of generate-dataset: Prefect, and Prefect + Dask, against rendering
-the same items directly.
+"""Orchestration of generate-dataset: Prefect on one and on two local render processes, and
+Prefect + Dask, against rendering the same items directly.
 
-Each round renders N fresh items into a new store three ways:
-  direct   `render_item` in a loop, as `python -m pipeline.dataset` does;
-  prefect  the `generate-dataset` flow with its default task runner (thread pool) on an
-           ephemeral Prefect server;
-  dask     the same flow with prefect-dask's DaskTaskRunner on a distributed.LocalCluster of
-           2 worker processes with one thread each.
-One warm-up run of each comes first (scene loading and kernel compilation are excluded);
-rounds alternate the modes and each mode's median wall time is kept. Wall times include the
-flow run's creation and its final state.
+Each round renders N fresh items into a new store four ways:
+  direct     `render_item` in a loop, as `python -m pipeline.dataset` does;
+  prefect-1  the `generate-dataset` flow rendering in its own process (`workers=1`);
+  prefect-2  the flow on two local render processes (`workers=2`, the default on 2 cores):
+             their start-up (spawn, imports, scene build) is inside every round;
+  dask       the flow with prefect-dask's DaskTaskRunner on a distributed.LocalCluster of
+             2 worker processes with one thread each (started once).
+One warm-up run of each comes first; rounds alternate the modes and each mode's median wall time
+is kept. Wall times include the flow run's creation and its final state. Items have the
+default references (NFOR-style for training items, adaptive path traced for the last, a test
+item), as datasets do.
 
 Overhead per item, in percent of the direct time per item:
     ((wall_mode - wall_direct) / N) / (wall_direct / N) * 100
@@ -17,8 +19,9 @@ The Dask workers share the machine's cores (and the LLVM backend's threads), so 
 includes the gain or loss of rendering two items at once; negative means faster than direct.
 
     .venv/bin/python benchmarks/orchestration.py [--quick]
-Last stdout line: {"prefect_overhead_pct", "dask_overhead_pct", "direct_s_per_item",
-"prefect_s_per_item", "dask_s_per_item", "items", ...}
+Last stdout line: {"workers_2_over_1", "prefect_overhead_pct", "dask_overhead_pct",
+"direct_s_per_item", "prefect_s_per_item", "prefect2_s_per_item", "dask_s_per_item", "items", ...}
+(``workers_2_over_1``: throughput of prefect-2 / prefect-1; target >= 1.8 on 2 cores)
 """
 from __future__ import annotations
 
@@ -35,8 +38,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 #: items per run, image side, spp ladder, reference spp, timed rounds
-FULL = {"items": 8, "size": 64, "ladder": [1, 2, 4, 8, 16], "ref_spp": 256, "rounds": 3}
-QUICK = {"items": 4, "size": 32, "ladder": [1, 2, 4, 8], "ref_spp": 64, "rounds": 2}
+FULL = {"items": 16, "size": 96, "ladder": [1, 2, 4, 8, 16], "ref_spp": 256, "rounds": 3}
+QUICK = {"items": 6, "size": 48, "ladder": [1, 2, 4, 8], "ref_spp": 64, "rounds": 2}
 
 
 def _timed(fn: Callable[[], object]) -> float:
@@ -57,7 +60,7 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     from prefect_dask import DaskTaskRunner
 
     from pipeline.core.variant import select_variant
-    from pipeline.dataset import open_store, plan_items, render_item
+    from pipeline.dataset import build_dataset
     from pipeline.flows.dataset import generate_dataset
     from schemas.io import load
 
@@ -66,13 +69,12 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     cfg.dataset.render.width = cfg.dataset.render.height = size
     cfg.dataset.render.spp_ladder = ladder
     cfg.dataset.render.reference_spp = ref_spp
-    cfg.dataset.train_count, cfg.dataset.validation_count = items - 1, 1
+    entry = cfg.dataset.spaces[0]
+    entry.train_count, entry.validation_count, entry.test_count = items - 1, 0, 1
     variant = select_variant()
 
     def direct(path: str) -> None:
-        open_store(path, cfg.dataset)
-        for index, split in plan_items(cfg.dataset):
-            render_item(path, cfg.dataset, index, split)
+        build_dataset(path, cfg.dataset)
 
     server = SubprocessASGIServer()  # the ephemeral server get_client() would start; shared with Dask
     server.start()
@@ -84,7 +86,8 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
         on_dask = generate_dataset.with_options(task_runner=DaskTaskRunner(address=cluster.scheduler_address))
         modes: dict[str, Callable[[str], object]] = {
             "direct": direct,
-            "prefect": lambda path: threads(cfg, store_path=path),
+            "prefect": lambda path: threads(cfg, store_path=path, workers=1),
+            "prefect2": lambda path: threads(cfg, store_path=path, workers=2),
             "dask": lambda path: on_dask(cfg, store_path=path),
         }
         walls: dict[str, list[float]] = {m: [] for m in modes}
@@ -118,8 +121,10 @@ def main() -> None:
         print(f"{m:8s} {per_item[m]:8.3f} {per_item[m] - per_item['direct']:13.3f}s {overhead[m]:10.1f}%",
               file=sys.stderr)
     print(json.dumps({
+        "workers_2_over_1": round(per_item["prefect"] / per_item["prefect2"], 3),
         "prefect_overhead_pct": round(overhead["prefect"], 1), "dask_overhead_pct": round(overhead["dask"], 1),
         "direct_s_per_item": round(per_item["direct"], 4), "prefect_s_per_item": round(per_item["prefect"], 4),
+        "prefect2_s_per_item": round(per_item["prefect2"], 4),
         "dask_s_per_item": round(per_item["dask"], 4), "items": items, "rounds": rounds,
         "resolution": preset["size"], "variant": variant}))
 
