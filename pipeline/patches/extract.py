@@ -17,6 +17,7 @@ absent, the previous store, or whole.
 from __future__ import annotations
 
 import os
+from collections import Counter
 from collections.abc import Iterable, Iterator
 
 import numpy as np
@@ -130,6 +131,7 @@ def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
     writer = _ChunkWriter(group, cfg.size)
     aug_stats, sampling = AugmentationStats(), SamplingStats()
     used, skipped, spps, nonfinite = [], [], set(), 0
+    per_scene: Counter[str] = Counter()
     for item in items:
         if item.split != "train":
             skipped.append(item.index)
@@ -140,12 +142,13 @@ def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
             patch["item"] = np.int32(item.index)
             nonfinite += _nonfinite(patch)
             writer.add(patch)
+            per_scene[str(item.attrs.get("scene", "?"))] += 1
     writer.flush()
     if writer.count == 0:
         raise ValueError(f"no training items among the inputs (skipped non-train items {skipped})")
     stats = {
         "format": FORMAT, "version": FORMAT_VERSION, "config": cfg.model_dump(), "count": writer.count,
-        "items": sorted(used), "skipped_items": sorted(skipped), "spps": sorted(spps),
+        "items": sorted(used), "skipped_items": sorted(skipped), "spps": sorted(spps), "scenes": dict(per_scene),
         "arrays": list(writer.arrays), "augment": aug_stats.as_dict(), "sampling": sampling.as_dict(),
         "nonfinite": nonfinite,
     }

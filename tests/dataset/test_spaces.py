@@ -78,6 +78,12 @@ def test_appending_a_space_renders_only_its_items(tmp_path, render_calls):
     assert groups == {("living_room", "train"): (1, 1), ("living_room", "test"): (1, 1),
                       ("bathroom", "train"): (1, 1), ("bathroom", "validation"): (1, 1)}
     assert store.attrs["scenes"] == ["bathroom", "living_room"]
+    from pipeline.patches.extract import extract_patches
+    from schemas.run import PatchConfig
+
+    stats = extract_patches((store.read_item(i) for i in store.complete_items()), PatchConfig(size=8, per_item=2),
+                            str(tmp_path / "p.zarr"))
+    assert stats["scenes"] == {"living_room": 4, "bathroom": 4}  # 2 per rung x 2 rungs, from both scenes
     # an item's content depends on its own space only: bathroom's first item equals a bathroom-only store's
     alone = build_dataset(str(tmp_path / "alone.zarr"), _dataset(bathroom))
     assert _arrays(alone, 0) == _arrays(path, 2)
