@@ -71,9 +71,8 @@ def main() -> None:
 
     from pipeline.train.checkpoint import Denoiser, load_denoiser
     from pipeline.train.model import DenoisingNet
-    from schemas.run import TrainingConfig
-
     from pipeline.train.shipped import shipped_model
+    from schemas.run import TrainingConfig
 
     buffers, source = _image(args.size)
     if args.model is None and shipped_model("full").is_file():
