@@ -53,46 +53,48 @@ def _design_buffer(n: int, rows: int, w: int, window_radius: int, columns: int, 
 
 
 def _fit_batch(z: torch.Tensor, weights: torch.Tensor, d: int, ridge: float,
-               left: torch.Tensor) -> tuple[torch.Tensor, SolveStats]:
+               left: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, SolveStats]:
     """Weighted least squares of a batch of L windows of K pixels: ``z`` (L, d + c, K) the
     transposed designs (d regressors, then the c targets), ``weights`` (L, B, K) one row per
-    bandwidth; ``left``: scratch of at least L B d K floats. Returns, per window and bandwidth,
-    its weighted reconstruction at every window pixel and the weights themselves,
-    (L, B, c + 1, K), and the solver's counts."""
+    bandwidth; ``left``: scratch of at least L B d K floats. Returns the factors
+    [beta | e_0]^T (L, B, c + 1, d) and (W X)^T (L, B, d, K) whose product is, per window and
+    bandwidth, its weighted reconstruction at every window pixel and the weights themselves
+    (column 0 of X is 1), and the solver's counts."""
     big_l, cols, big_k = z.shape
     b = weights.shape[1]
     left = torch.mul(z[:, None, :d], weights[:, :, None], out=left[:big_l * b * d * big_k].view(big_l, b, d, big_k))
-    left = left.view(big_l, b * d, big_k)  # (W X)^T per bandwidth
-    normal = (left @ z.transpose(1, 2)).view(big_l * b, d, cols)  # [X^T W X | X^T W Y]
+    normal = (left.view(big_l, b * d, big_k) @ z.transpose(1, 2)).view(big_l * b, d, cols)  # [X^T W X | X^T W Y]
     beta, stats = solve_normal_equations(normal[..., :d], normal[..., d:], ridge)
-    # [beta | e_0]^T (W X)^T: the reconstruction times w, and w itself (column 0 of X is 1); the
-    # small factor is made contiguous, which makes the batched product several times faster
-    coef = torch.zeros(big_l * b, cols - d + 1, d, dtype=beta.dtype, device=beta.device)
-    coef[:, :-1] = beta.transpose(1, 2)
-    coef[:, -1, 0] = 1.0
-    out = coef @ left.view(big_l * b, d, big_k)
-    return out.view(big_l, b, cols - d + 1, big_k), stats
+    # contiguous, which makes the batched product with (W X)^T several times faster
+    coef = torch.zeros(big_l, b, cols - d + 1, d, dtype=beta.dtype, device=beta.device)
+    coef[:, :, :-1] = beta.view(big_l, b, d, cols - d).transpose(2, 3)
+    coef[:, :, -1, 0] = 1.0
+    return coef, left, stats
 
 
-def _scatter_buffer(n: int, nb: int, c1: int, rows: int, w: int, side: int, like: torch.Tensor) -> torch.Tensor:
-    """Zeros (N, B, C + 1, S, rows, S, w + S - 1) for ``_scatter``; it writes only positions that
-    it writes again every time, so one buffer serves every batch of a block."""
-    return torch.zeros(n, nb, c1, side, rows, side, w + side - 1, dtype=like.dtype, device=like.device)
+def _windows_buffer(n: int, rows: int, w: int, nb: int, c1: int, side: int, like: torch.Tensor) -> torch.Tensor:
+    """Zeros (N, rows, w + 2 (S - 1), B, C + 1, S S): every window's reconstruction, S - 1 empty
+    windows at each end of a row (``_scatter`` reads across them). Only the middle is ever
+    written, so one buffer serves every batch of a block."""
+    return torch.zeros(n, rows, w + 2 * (side - 1), nb, c1, side * side, dtype=like.dtype, device=like.device)
 
 
-def _scatter(acc: torch.Tensor, fitted: torch.Tensor, buffer: torch.Tensor) -> None:
-    """Adds every window's weighted reconstruction and weights ``fitted`` (N, rows, w, B, C + 1,
-    S, S) to ``acc`` (B, N, C + 1, rows + S - 1, w + S - 1) at the window pixels (a fold).
+def _scatter(acc: torch.Tensor, windows: torch.Tensor, side: int) -> None:
+    """Adds every window's weighted reconstruction and weights ``windows`` (N, rows, w + 2 (S - 1),
+    B, C + 1, S S; ``_windows_buffer``) to ``acc`` (B, N, C + 1, rows + S - 1, w + S - 1) at the
+    window pixels (a fold).
 
-    Window (y, x)'s value at offset (a, b) goes to ``buffer`` [..., a, y, b, x + b] through a
-    sheared view, so summing over b adds up each row's contributions; a fold along the rows
-    (kernel S x 1) then adds those at y + a."""
-    n, rows, w, nb, c1, side, _ = fitted.shape
-    buffer = buffer[:, :, :, :, :rows]
-    st = buffer.stride()
-    sheared = buffer.as_strided((n, nb, c1, side, rows, side, w), st[:5] + (st[5] + 1, 1), buffer.storage_offset())
-    sheared.copy_(fitted.permute(0, 3, 4, 5, 1, 6, 2))
-    per_row = buffer.sum(dim=5).view(n * nb, c1 * side, rows * (w + side - 1))  # (N B, (C + 1) S, rows (w + S - 1))
+    Window x's value at offset (a, b) belongs to column t = x + b: a strided view puts, for each
+    t, the windows x = t - b of every b side by side (the empty ones where x leaves the row), so
+    one sum adds up each row's contributions; a fold along the rows (kernel S x 1) then adds
+    those at y + a."""
+    n, rows, wp, nb, c1, _ = windows.shape
+    t = wp - side + 1  # = w + S - 1
+    st = windows.stride()
+    # element [n, i, c, a, y, t, b'] = windows[n, y, t + b', i, c, a S + (S - 1 - b')]
+    view = windows.as_strided((n, nb, c1, side, rows, t, side), (st[0], st[3], st[4], side, st[1], st[2], st[2] - 1),
+                              windows.storage_offset() + side - 1)
+    per_row = view.sum(dim=6).view(n * nb, c1 * side, rows * t)  # (N B, (C + 1) S, rows (w + S - 1))
     out = tf.fold(per_row, acc.shape[-2:], (side, 1)).view(n, nb, c1, *acc.shape[-2:])
     acc += out.transpose(0, 1)
 
@@ -106,20 +108,25 @@ def _regress_block(acc: torch.Tensor, values: torch.Tensor, centre: torch.Tensor
     n, h, w, channels, side, _ = values.shape
     nb, c1 = weights.shape[3], acc.shape[2]
     big_k, cols = side * side, channels + 3  # design and targets: [1, dx, dy, features, colour]
+    d = cols - c1 + 1
     rows = max(1, min(h, BATCH_FLOATS // (n * w * big_k * cols)))
     z = _design_buffer(n, rows, w, side // 2, cols, values)
-    scatter_buffer = _scatter_buffer(n, nb, c1, rows, w, side, values)
-    left = torch.empty(n * rows * w * nb * (cols - c1 + 1) * big_k, dtype=values.dtype, device=values.device)
+    windows = _windows_buffer(n, rows, w, nb, c1, side, values)
+    left = torch.empty(n * rows * w * nb * d * big_k, dtype=values.dtype, device=values.device)
     stats = SolveStats()
     for y0 in range(0, h, rows):
         y1 = min(h, y0 + rows)
         zb = z[:, :y1 - y0]
         torch.sub(values[:, y0:y1], centre[:, y0:y1], out=zb[:, :, :, 3:])  # f(q) - f(p), colour(q)
         batch = n * (y1 - y0) * w
-        fitted, s = _fit_batch(zb.reshape(batch, cols, big_k), weights[:, y0:y1].reshape(batch, nb, big_k),
-                               cols - c1 + 1, ridge, left)
+        coef, wx, s = _fit_batch(zb.reshape(batch, cols, big_k), weights[:, y0:y1].reshape(batch, nb, big_k), d,
+                                 ridge, left)
         stats += s
-        _scatter(acc[..., y0:y1 + side - 1, :], fitted.view(n, y1 - y0, w, nb, c1, side, side), scatter_buffer)
+        coef, wx = coef.view(n, y1 - y0, w * nb, c1, d), wx.view(n, y1 - y0, w * nb, d, big_k)
+        for i in range(n):  # one product per pixel row, straight into its place between the empty windows
+            for j in range(y1 - y0):
+                torch.bmm(coef[i, j], wx[i, j], out=windows[i, j, side - 1:side - 1 + w].view(w * nb, c1, big_k))
+        _scatter(acc[..., y0:y1 + side - 1, :], windows[:, :y1 - y0], side)
     return stats
 
 
