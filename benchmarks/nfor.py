@@ -19,7 +19,8 @@ the variance of that half's per-pixel mean. Optional ``reference`` (H, W, 3) for
 Tungsten (tunabrain/tungsten, ``src/denoiser/``) was run through a local driver built outside
 this repository: Tungsten's own ``nforDenoiser`` function from ``denoiser.cpp`` compiled with
 ``Regression.cpp``, ``thread/ThreadUtils.cpp``, ``thread/ThreadPool.cpp`` and ``Logging.cpp``
-(``g++ -O3 -DNDEBUG -msse4.2``, Eigen 3.4, as Tungsten's CMake builds a release), and a main that
+(``g++ -O3 -DNDEBUG -msse4.2``, Eigen 3.4: what Tungsten's CMake builds for a release, AVX being off
+by default; and, a stronger baseline, ``-march=native``, AVX-512 here), and a main that
 loads the EXRs below with OpenEXR, starts ``THREADS`` pool threads and prints
 ``Filter time: <seconds>s`` around ``nforDenoiser`` alone (as Tungsten's ``denoiser`` does). Pass
 it as ``--tungsten BIN``; it is called as ``BIN DIR THREADS OUT.exr``. DIR holds Tungsten's
@@ -66,8 +67,8 @@ import numpy as np  # noqa: E402
 import OpenEXR  # noqa: E402
 
 HALF_SPPS = [8, 16, 32, 128]
-#: Buffer name -> channels, in the order both denoisers take the features.
-BUFFERS = {"color": 3, "albedo": 3, "normal": 3, "depth": 1, "visibility": 1}
+#: Buffers of each half, the features in the order both denoisers take them.
+BUFFERS = ("color", "albedo", "normal", "depth", "visibility")
 THREADS = (1, 2)
 
 
