@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 import zarr
@@ -28,6 +28,7 @@ from pipeline.core.atomic import atomic_path
 from pipeline.patches.augment import AugmentationStats, augment
 from pipeline.patches.importance import importance_map, window_means
 from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
+from pipeline.store import DatasetStore
 from pipeline.store.item import FEATURE_CHANNELS, Item, buffer_names
 from schemas.run import PatchConfig
 
@@ -126,7 +127,7 @@ def _nonfinite(patch: dict[str, np.ndarray]) -> int:
     return int(sum((~np.isfinite(v)).sum() for v in patch.values() if v.dtype == np.float32))
 
 
-def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
+def _write(items: Iterable[Item], cfg: PatchConfig, path: str, source: dict | None = None) -> dict:
     group = zarr.open_group(path, mode="w", zarr_format=3)
     writer = _ChunkWriter(group, cfg.size)
     aug_stats, sampling = AugmentationStats(), SamplingStats()
@@ -150,16 +151,49 @@ def _write(items: Iterable[Item], cfg: PatchConfig, path: str) -> dict:
         "format": FORMAT, "version": FORMAT_VERSION, "config": cfg.model_dump(), "count": writer.count,
         "items": sorted(used), "skipped_items": sorted(skipped), "spps": sorted(spps), "scenes": dict(per_scene),
         "arrays": list(writer.arrays), "augment": aug_stats.as_dict(), "sampling": sampling.as_dict(),
-        "nonfinite": nonfinite,
+        "nonfinite": nonfinite, **({"source": source} if source is not None else {}),
     }
     group.attrs.update(stats)
     return stats
 
 
-def extract_patches(items: Iterable[Item], cfg: PatchConfig, out_path: str) -> dict:
+def extract_patches(items: Iterable[Item], cfg: PatchConfig, out_path: str, source: dict | None = None) -> dict:
     """Write the patch store for the training items of ``items`` to ``out_path`` (replacing any
-    store there) and return its stats (also stored as the group's attrs)."""
+    store there) and return its stats (also stored as the group's attrs; ``source`` says which
+    dataset they came from)."""
     out_path = os.path.abspath(out_path)
     with atomic_path(out_path) as tmp:
-        stats = _write(items, cfg, str(tmp))
+        stats = _write(items, cfg, str(tmp), source)
     return {**stats, "path": out_path}
+
+
+def store_source(store: DatasetStore) -> dict:
+    """What a patch store of ``store``'s training items depends on: the store's render
+    fingerprint, its spaces' fingerprints and the training items it holds."""
+    return {"render_fingerprint": store.attrs.get("fingerprint"),
+            "spaces": [s.get("fingerprint") for s in store.attrs.get("spaces", [])],
+            "items": store.complete_items("train")}
+
+
+def extract_store(store: DatasetStore, cfg: PatchConfig, out_path: str,
+                  on_item: Callable[[int, int], None] | None = None) -> dict:
+    """The patch store of ``store``'s training items at ``out_path``: reused as it is when it was
+    extracted from the same items with the same settings (stats get ``reused: True``), else
+    written afresh (``on_item(done, total)`` after each item)."""
+    source = store_source(store)
+    try:
+        attrs = dict(zarr.open_group(out_path, mode="r").attrs)
+    except (FileNotFoundError, zarr.errors.GroupNotFoundError, ValueError):
+        attrs = {}
+    if (attrs.get("format") == FORMAT and attrs.get("version") == FORMAT_VERSION and attrs.get("source") == source
+            and attrs.get("config") == cfg.model_dump()):
+        return {**attrs, "path": os.path.abspath(out_path), "reused": True}
+    indices = source["items"]
+
+    def items() -> Iterator[Item]:
+        for n, i in enumerate(indices, 1):
+            yield store.read_item(i)
+            if on_item is not None:
+                on_item(n, len(indices))
+
+    return extract_patches(items(), cfg, out_path, source)

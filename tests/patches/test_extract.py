@@ -117,3 +117,18 @@ def test_rejects_oversized_patches_and_empty_inputs(patch_items, tmp_path):
     with pytest.raises(ValueError, match="no training items"):
         extract_patches(patch_items[3:], CFG, str(tmp_path / "y.zarr"))
     assert os.listdir(tmp_path) == []
+
+
+def test_a_store_s_patches_are_kept_when_nothing_changed(tiny_store, tmp_path):
+    from pipeline.patches.extract import extract_store
+    from pipeline.store import DatasetStore
+
+    store = DatasetStore(tiny_store)
+    cfg = PatchConfig(size=8, per_item=2)
+    seen = []
+    first = extract_store(store, cfg, str(tmp_path / "p.zarr"), on_item=lambda done, total: seen.append((done, total)))
+    assert "reused" not in first and seen[-1] == (3, 3) and first["source"]["items"] == [0, 1, 2]
+    again = extract_store(store, cfg, str(tmp_path / "p.zarr"))
+    assert again["reused"] and again["count"] == first["count"]
+    other = extract_store(store, cfg.model_copy(update={"per_item": 3}), str(tmp_path / "p.zarr"))
+    assert "reused" not in other and other["count"] > first["count"]
