@@ -14,6 +14,7 @@ from pipeline.flows.patches import extract_patches
 from pipeline.flows.scaling import gpu_slot
 from pipeline.paths import RunPaths
 from pipeline.store import DatasetStore
+from pipeline.train.checkpoint import read_checkpoint
 from pipeline.train.device import resolve_device
 from pipeline.train.loop import train
 from schemas.run import RunConfig, TrainingConfig
@@ -24,8 +25,12 @@ log = logging.getLogger(__name__)
 @task(task_run_name="train")
 def train_task(patch_store: str, cfg: TrainingConfig, out_dir: str, validation_store: str | None) -> str:
     with gpu_slot(resolve_device(cfg.device).type == "cuda"):
-        return train(patch_store, cfg, out_dir, validation=validation_store,
-                     progress=lambda step, _loss: progress.emit("train", step, cfg.total_steps))
+        model = train(patch_store, cfg, out_dir, validation=validation_store,
+                      progress=lambda step, _loss: progress.emit("train", step, cfg.total_steps))
+    extra = read_checkpoint(model)["extra"]
+    if extra.get("stopped_by") not in (None, "steps"):  # the bar's last line says why it stopped short
+        progress.emit(f"train (stopped by {extra['stopped_by'].replace('_', ' ')})", extra["steps"], cfg.total_steps)
+    return model
 
 
 def validation_store(store_path: str) -> str | None:
