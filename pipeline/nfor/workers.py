@@ -9,7 +9,6 @@ torch releases the GIL inside its ops, so the threads overlap.
 from __future__ import annotations
 
 import contextlib
-import contextvars
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -20,7 +19,10 @@ import torch
 T = TypeVar("T")
 R = TypeVar("R")
 
-_POOL: contextvars.ContextVar[ThreadPoolExecutor | None] = contextvars.ContextVar("nfor_tile_pool", default=None)
+#: The pool of the ``tile_workers`` block running in this thread. Thread-local, not a context
+#: variable: a context copied while a block runs (a task runner, a logging handler) must never
+#: carry the pool past the block's end.
+_LOCAL = threading.local()
 
 
 @contextlib.contextmanager
@@ -35,11 +37,11 @@ def tile_workers(threads: int) -> Iterator[None]:
     _single_threaded_torch(True)
     try:
         with ThreadPoolExecutor(threads, thread_name_prefix="nfor-block") as pool:
-            token = _POOL.set(pool)
+            outer, _LOCAL.pool = getattr(_LOCAL, "pool", None), pool
             try:
                 yield
             finally:
-                _POOL.reset(token)
+                _LOCAL.pool = outer
     finally:
         _single_threaded_torch(False)
 
@@ -68,5 +70,5 @@ def _single_threaded_torch(enter: bool) -> None:
 def map_blocks(fn: Callable[[T], R], jobs: Iterable[T]) -> Iterator[R]:
     """``fn`` over ``jobs`` on the workers of the enclosing ``tile_workers`` (else here, in
     order); results come back in ``jobs`` order."""
-    pool = _POOL.get()
+    pool = getattr(_LOCAL, "pool", None)
     return map(fn, jobs) if pool is None else pool.map(fn, jobs)

@@ -104,6 +104,7 @@ def test_cuda_render_tasks_need_a_gpu_worker_and_a_gpu_slot(prefect_harness, tmp
     from distributed.diagnostics.plugin import SchedulerPlugin
     from prefect.client.orchestration import get_client
 
+    import pipeline.dataset.workers as render_workers
     import pipeline.flows.dataset as dataset_flow
     from services.infra import ensure_gpu_limit
 
@@ -124,9 +125,10 @@ def test_cuda_render_tasks_need_a_gpu_worker_and_a_gpu_slot(prefect_harness, tmp
     asyncio.run(gpu_limit())
     _SLOTS_HELD.clear()
     monkeypatch.setattr(dataset_flow, "is_cuda", lambda variant: True)
-    monkeypatch.setattr(dataset_flow, "render_item", _render_noting_gpu_slots)
+    monkeypatch.setattr(render_workers, "render_item", _render_noting_gpu_slots)
     cfg = tiny_config(tmp_path)
-    cfg.dataset.train_count = cfg.dataset.validation_count = 1
+    items = cfg.dataset.spaces[0]
+    items.train_count, items.validation_count, items.test_count = 1, 1, 0
     with LocalCluster(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=":0",
                       resources={"GPU": 1}) as lc:
         plugin = Restrictions(lc.scheduler)

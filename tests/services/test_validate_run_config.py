@@ -30,7 +30,7 @@ def test_a_misspelled_method_names_the_pattern_and_the_known_methods(tmp_path):
 def test_paths_are_checked_and_where_they_resolve_is_said(tmp_path):
     res = CliRunner().invoke(app, ["validate", _config(tmp_path, models=[{"name": "mine", "path": "gone.pt"}],
                                                        methods=["kpcn"])])
-    assert res.exit_code == 2 and "evaluation.models.0.path: 'gone.pt' does not exist (relative to the" in res.output
+    assert res.exit_code == 2 and f"evaluation.models.0.path: '{tmp_path / 'gone.pt'}' does not exist" in res.output
     assert "pattern 'kpcn' matches no method" in res.output  # the model is named 'mine' here
     res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=["perturbations/attic.yaml"])])
     assert res.exit_code == 2 and "held_out_spaces.0: 'perturbations/attic.yaml' not found (looked in" in res.output
