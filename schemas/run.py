@@ -97,8 +97,20 @@ ARCHITECTURE_FIELDS = ("feature_set", "color_features", "normalization", "backbo
 class TrainingConfig(StrictModel):
     """One configurable denoiser family and how to train it."""
 
+    steps: int = Field(400, ge=1, le=10**7, description="pre-training steps")
+    learning_rate: float = Field(1e-3, gt=0, le=1, description="Adam's step size (above 1 it diverges)")
+    batch_size: int = Field(16, ge=1, le=4096)
+    init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
+                                                    "weights and statistics are the start, its architecture the "
+                                                    "network's; relative to the config file")
     feature_set: FeatureSet = Field("full", description="inputs: every buffer with variances ('full'), or "
                                                         "colour + albedo + normal ('albedo_normal')")
+    validate_every: int = Field(0, ge=0, description="steps between validations (0: only at the end)")
+    early_stopping_patience: int | None = Field(
+        None, ge=1, description="stop after this many validations without a new best relMSE")
+    time_budget_s: float | None = Field(None, gt=0, description="stop after this many seconds")
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    seed: int = Field(0, ge=0)
     color_features: Literal["log", "gamma", "decomposed"] = Field(
         "log", description="colour pre-processing: log(1+c), c^(1/2.2), or [clamp(c, 0, 1), log(max(c, 1))]")
     normalization: Literal["standardize", "zca"] = Field("standardize", description="per-feature or ZCA whitening")
@@ -120,28 +132,16 @@ class TrainingConfig(StrictModel):
     finetune_loss: Loss | None = Field(None, description="loss of a fine-tuning phase after pre-training")
     finetune_steps: int = Field(0, ge=0, le=10**7, description="steps of the fine-tuning phase (after ``steps``)")
     finetune_lr_scale: float = Field(0.1, gt=0, le=1, description="fine-tuning learning rate / learning_rate")
-    steps: int = Field(400, ge=1, le=10**7, description="pre-training steps")
-    time_budget_s: float | None = Field(None, gt=0, description="stop after this many seconds")
-    batch_size: int = Field(16, ge=1, le=4096)
-    learning_rate: float = Field(1e-3, gt=0, le=1, description="Adam's step size (above 1 it diverges)")
     lr_schedule: Literal["cosine", "step"] = Field(
         "cosine", description="per phase: cosine to 0 over its progress, or x lr_decay every lr_decay_steps")
     lr_decay: float = Field(0.5, gt=0, le=1)
     lr_decay_steps: int = Field(200, ge=1)
     checkpoint_every: int = Field(100, ge=0, description="steps between resumable checkpoints (0: only at the end)")
-    validate_every: int = Field(0, ge=0, description="steps between validations (0: only at the end)")
-    early_stopping_patience: int | None = Field(
-        None, ge=1, description="stop after this many validations without a new best relMSE")
-    init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
-                                                    "weights and statistics are the start, its architecture the "
-                                                    "network's; relative to the config file")
     augment: bool = Field(True, description="augment every patch again as it is loaded (colour and normal "
                                             "permutation, mirroring, quarter turns)")
     loader_workers: int = Field(0, ge=0, le=64, description="DataLoader worker processes reading and augmenting "
                                                             "patches (0: in the training process)")
     mixed_precision: bool = Field(True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
-    device: Literal["auto", "cpu", "cuda"] = "auto"
-    seed: int = Field(0, ge=0)
 
     @model_validator(mode="after")
     def _consistent(self) -> TrainingConfig:
@@ -237,11 +237,14 @@ class EvaluationConfig(StrictModel):
 
 
 class RunConfig(StrictModel):
-    kind: Literal["run_config"] = "run_config"
+    """One pipeline run; fields in the order a person fills a form: what to render, how to
+    train, how to evaluate, then the rest."""
+
     name: str = Field("run", pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$", max_length=100,
                       description="a directory name under work_dir: letters, digits, _ . -, not starting with a dot")
-    work_dir: str = Field("runs", description="outputs go to WORK_DIR/NAME/")
     dataset: DatasetConfig
-    patches: PatchConfig = PatchConfig()
     training: TrainingConfig = TrainingConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
+    patches: PatchConfig = PatchConfig()
+    work_dir: str = Field("runs", description="outputs go to WORK_DIR/NAME/")
+    kind: Literal["run_config"] = "run_config"

@@ -368,13 +368,19 @@ def _cross(a: list[float], b: list[float]) -> list[float]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
+#: The built-in scenes (``pipeline.scenes.library``; a test keeps the two equal): offered as a
+#: list in forms, beside a free path.
+BuiltinScene = Literal["living_room", "bathroom", "kitchen", "courtyard", "glass_still_life", "reading_room"]
+
+
 class PerturbationSpace(StrictModel):
     """Everything that varies between dataset items of one scene. Sampling is a pure function
     of (space, seed, index): see ``pipeline.perturb.sampling``."""
 
     kind: Literal["perturbation_space"] = "perturbation_space"
-    scene: str = Field(min_length=1, description="built-in scene name or path to a .usd/.usda/.usdc/.usdz "
-                       "file (relative: to the space file's folder)")
+    scene: BuiltinScene | Annotated[str, Field(min_length=1)] = Field(
+        description="built-in scene name or path to a .usd/.usda/.usdc/.usdz file (relative: to the space file's "
+                    "folder)")
     scene_root: str | None = Field(
         None, description="folder every layer and asset of the scene must lie under (relative: to the space "
         "file's folder); default: the scene file's folder")
