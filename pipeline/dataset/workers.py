@@ -4,7 +4,8 @@ and ``render`` sends items to them; without a pool ``render`` renders in this pr
 
 Mitsuba renders one item at a time per process (``pipeline.render.scene.RENDER_LOCK``) and a
 process spends part of each item in single-threaded Python, zarr and NFOR work, so one process
-per core keeps every core busy. A worker that dies (out of memory, killed) breaks the pool: the
+per core keeps every core busy (each process's Dr.Jit pool keeps its default size). A worker
+that dies (out of memory, killed) breaks the pool: the
 item in flight fails (the caller retries it) and the next ``render`` starts fresh processes.
 """
 from __future__ import annotations
@@ -21,7 +22,8 @@ from pipeline.dataset.build import render_item
 from pipeline.dataset.plan import PlannedItem
 from schemas.run import DatasetConfig
 
-#: Threads each worker process renders (and runs NFOR) with.
+#: torch threads of each worker process (NFOR references): one per process, the processes share
+#: the cores. Dr.Jit keeps its own pool (a pool of one thread deadlocks Mitsuba's EXR loading).
 WORKER_THREADS = 1
 _pool: ProcessPoolExecutor | None = None
 _size = 0
@@ -40,11 +42,9 @@ def default_workers() -> int:
 
 
 def _init_worker() -> None:
-    """In each worker process, before anything renders: one thread for Dr.Jit and torch."""
-    import drjit as dr
+    """In each worker process, before anything renders: ``WORKER_THREADS`` torch threads."""
     import torch
 
-    dr.set_thread_count(WORKER_THREADS)
     torch.set_num_threads(WORKER_THREADS)
 
 

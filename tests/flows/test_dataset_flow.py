@@ -36,3 +36,19 @@ def test_two_local_workers_render_the_serial_store(prefect_harness, tiny_store, 
     runs = [r for r in _task_runs(state.state_details.flow_run_id) if r.name.startswith("render-item-")]
     assert len(runs) == 5 and all(r.state_type.value == "COMPLETED" for r in runs)
     assert _max_overlap(runs) == 2  # both workers busy, and no task waiting while marked Running
+
+
+def test_a_worker_process_loads_scenes_with_exr_textures():
+    """A worker's set-up must leave Mitsuba able to read EXR images (the sky of reading_room): a
+    one-thread Dr.Jit pool once deadlocked there."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    code = ("from pipeline.dataset.workers import _init_worker; _init_worker(); "
+            "from pipeline.core.variant import select_variant; select_variant(); "
+            "from pipeline.scenes import build_scene, load_scene; "
+            "build_scene(load_scene('reading_room'), 8, 8, {'type': 'path'}); print('built')")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0 and "built" in done.stdout, done.stderr[-2000:]
