@@ -1,12 +1,12 @@
 """Render worker processes on one machine: ``local_workers(n)`` starts ``n`` processes (each
-renders one item at a time, with one render thread, and keeps its scenes cached between items)
-and ``render`` sends items to them; without a pool ``render`` renders in this process.
+renders one item at a time and keeps its scenes cached between items) and ``render`` sends items
+to them; without a pool ``render`` renders in this process.
 
 Mitsuba renders one item at a time per process (``pipeline.render.scene.RENDER_LOCK``) and a
 process spends part of each item in single-threaded Python, zarr and NFOR work, so one process
 per core keeps every core busy (each process's Dr.Jit pool keeps its default size). A worker
-that dies (out of memory, killed) breaks the pool: the
-item in flight fails (the caller retries it) and the next ``render`` starts fresh processes.
+that dies (out of memory, killed) breaks the pool: the item in flight fails (the caller retries
+it) and the next ``render`` starts fresh processes.
 """
 from __future__ import annotations
 
