@@ -26,17 +26,23 @@ patches:
   size: 64
   per_item: 8
   seed: 0
-training:
-  backbone: unet
+training:                 # chosen by measurement: docs/results.md (ablation) and the closing notes
+  backbone: unet            # OIDN's U-Net widths, kernel prediction on top
   channels: 32
   kernel_size: 11
   loss: mape
-  steps: 20000
+  steps: 12000
   batch_size: 8
   learning_rate: 0.001
-  validate_every: 1000
+  validate_every: 1000      # on the validation items (one per library scene): best.pt, early stopping
   early_stopping_patience: 6
+  checkpoint_every: 500
   device: auto
   seed: 0
 evaluation:
   methods: ["*"]
+  models:
+    - {name: library-full, path: ../models/library-full.pt}
+    - {name: library-albedo-normal, path: ../models/library-albedo-normal.pt}
+  stability: {enabled: true}
+  model_sweep: {enabled: false}
