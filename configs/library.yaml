@@ -31,10 +31,10 @@ training:                 # chosen by measurement: docs/results.md (ablation) an
   channels: 32
   kernel_size: 11
   loss: mape
-  steps: 12000
+  steps: 6000
   batch_size: 8
   learning_rate: 0.001
-  validate_every: 1000      # on the validation items (one per library scene): best.pt, early stopping
+  validate_every: 500       # on the validation items (one per library scene): best.pt, early stopping
   early_stopping_patience: 6
   checkpoint_every: 500
   device: auto
