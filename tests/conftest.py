@@ -44,6 +44,7 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     1 test item with fixed 256-spp path-traced references, 30 training steps, a two-model size
     sweep of 10 steps each."""
     from schemas.io import load
+    from schemas.run import TrainingConfig
 
     cfg = load(REPO / "configs" / "quickstart.yaml")
     cfg.name = name
@@ -57,8 +58,8 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     items.train_count, items.validation_count, items.test_count = 3, 1, 1
     cfg.patches.size = 16
     cfg.patches.per_item = 8
-    cfg.training.steps = 30
-    cfg.training.time_budget_s = None
+    # from scratch and small (the quickstart fine-tunes the shipped model: tests/train/test_shipped.py)
+    cfg.training = TrainingConfig(kernel_size=5, blocks=2, channels=32, steps=30, batch_size=16, device="auto")
     cfg.evaluation.timing_repeats = 1
     sweep = cfg.evaluation.model_sweep
     sweep.blocks, sweep.channels, sweep.kernel_sizes, sweep.steps = [1], [4, 8], [3], 10

@@ -18,13 +18,14 @@ from schemas.run import ModelSweepConfig, TrainingConfig
 
 def sweep_configs(base: TrainingConfig, grid: ModelSweepConfig) -> dict[str, TrainingConfig]:
     """Name ``b{blocks}-c{channels}-k{kernel}`` -> ``base`` with that grid point and the sweep's
-    steps (no time budget, so every model gets the same training)."""
+    steps, trained from scratch (no ``init_from``; no time budget, so every model gets the same
+    training)."""
     out = {}
     for blocks in grid.blocks:
         for channels in grid.channels:
             for k in grid.kernel_sizes:
                 doc = {**base.model_dump(), "blocks": blocks, "channels": channels, "kernel_size": k,
-                       "steps": grid.steps, "time_budget_s": None}
+                       "steps": grid.steps, "time_budget_s": None, "init_from": None}
                 out[f"b{blocks}-c{channels}-k{k}"] = TrainingConfig.model_validate(doc)
     return out
 
