@@ -18,13 +18,12 @@ patches:
   size: 32
   per_item: 24
   seed: 0
-training:
-  kernel_size: 5
-  blocks: 2
-  channels: 32
-  steps: 2000
-  batch_size: 16
-  learning_rate: 0.001
+training:                 # fine-tune the shipped library model on this scene (its network, a lower rate)
+  init_from: ../models/library-full.pt
+  steps: 400
+  batch_size: 8
+  learning_rate: 0.0002
+  validate_every: 100
   device: auto
   seed: 0
 evaluation:

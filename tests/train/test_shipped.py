@@ -1,0 +1,70 @@
+"""The shipped library models in models/: present, described by their cards, denoising a real
+render of the pipeline, and a starting point the quickstart fine-tunes from."""
+import hashlib
+
+import numpy as np
+import pytest
+import torch
+
+from pipeline.dataset.plan import render_fingerprint, space_records
+from pipeline.evaluate.metrics import relmse
+from pipeline.store import DatasetStore
+from pipeline.train.checkpoint import load_denoiser
+from pipeline.train.preprocess import FEATURE_SETS
+from pipeline.train.shipped import SHIPPED, feature_set_for, read_card, shipped_model
+from schemas.io import load
+from tests.conftest import REPO
+
+
+@pytest.mark.parametrize("feature_set", list(SHIPPED))
+def test_each_shipped_model_matches_its_card(feature_set):
+    path = shipped_model(feature_set)
+    assert path.is_file(), f"{path} missing: retrain it with `mcdp models retrain --feature-set {feature_set}`"
+    card = read_card(path)
+    assert card is not None and card["feature_set"] == feature_set
+    assert card["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()  # the card describes this file
+    assert card["bytes"] == path.stat().st_size < 8e6  # small enough to commit
+    assert card["retrain"] == f"mcdp models retrain --feature-set {feature_set}"
+    library = load(REPO / "configs" / "library.yaml")  # trained on today's library, else retrain
+    assert card["data"]["spaces"] == space_records(library.dataset)
+    assert card["data"]["render_fingerprint"] == render_fingerprint(library.dataset)
+    assert card["steps"] > 0 and card["stopped_by"] in ("steps", "early_stopping")
+    denoiser = load_denoiser(str(path))
+    assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set]
+
+
+def test_denoise_picks_the_richest_shipped_model_the_layers_allow():
+    full = FEATURE_SETS["full"]
+    assert feature_set_for([*full, "extra"]) == "full"
+    assert feature_set_for([b for b in full if not b.startswith("visibility")]) == "albedo_normal"
+    assert feature_set_for(["color", "color_var"]) is None
+
+
+@pytest.mark.parametrize("feature_set", list(SHIPPED))
+def test_shipped_models_denoise_a_real_render_far_below_its_noise(feature_set, tiny_store):
+    """On the tiny store's test item (living room, 32x32, 256-spp reference), at 4 spp."""
+    store = DatasetStore(tiny_store)
+    item = store.read_item(store.complete_items("test")[0])
+    buffers = item.buffers(4)
+    out = load_denoiser(str(shipped_model(feature_set))).denoise(buffers)
+    assert out.shape == buffers["color"].shape and np.isfinite(out).all()
+    noisy, denoised = relmse(buffers["color"], item.reference), relmse(out, item.reference)
+    assert denoised < 0.5 * noisy, (feature_set, denoised, noisy)
+
+
+def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
+    from pipeline.patches.extract import extract_store
+    from pipeline.train.loop import train
+
+    quick = load(REPO / "configs" / "quickstart.yaml")
+    assert (REPO / "configs" / quick.training.init_from).resolve() == shipped_model("full")
+    patches = str(tmp_path / "patches.zarr")
+    extract_store(DatasetStore(tiny_store), quick.patches.model_copy(update={"size": 16, "per_item": 4}), patches)
+    cfg = quick.training.model_copy(update={"init_from": str(shipped_model("full")), "steps": 3, "batch_size": 4,
+                                            "validate_every": 0, "device": "cpu"})
+    tuned = load_denoiser(train(patches, cfg, str(tmp_path / "ft")))
+    base = load_denoiser(str(shipped_model("full")))
+    assert tuned.steps == 3
+    assert (tuned.cfg.channels, tuned.cfg.kernel_size) == (base.cfg.channels, base.cfg.kernel_size)
+    moved = [k for k, v in tuned.model.state_dict().items() if not torch.equal(v, base.model.state_dict()[k])]
+    assert moved  # three steps from the shipped weights, not a fresh network
