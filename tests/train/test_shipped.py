@@ -11,7 +11,7 @@ from pipeline.evaluate.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.preprocess import FEATURE_SETS
-from pipeline.train.shipped import SHIPPED, feature_set_for, read_card, shipped_model
+from pipeline.train.shipped import SHIPPED, feature_set_for, find_checkpoint, read_card, shipped_model
 from schemas.io import load
 from tests.conftest import REPO
 
@@ -68,3 +68,9 @@ def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
     assert (tuned.cfg.channels, tuned.cfg.kernel_size) == (base.cfg.channels, base.cfg.kernel_size)
     moved = [k for k, v in tuned.model.state_dict().items() if not torch.equal(v, base.model.state_dict()[k])]
     assert moved  # three steps from the shipped weights, not a fresh network
+
+
+def test_a_shipped_model_named_by_another_machines_path_is_found_here():
+    elsewhere = "/client/checkout/models/library-full.pt"  # resolved on the submitting machine
+    assert find_checkpoint(elsewhere) == str(shipped_model("full"))
+    assert find_checkpoint("/nowhere/mine.pt") == "/nowhere/mine.pt"  # a user's own: their error to see
