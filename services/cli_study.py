@@ -75,6 +75,8 @@ def register(app: typer.Typer) -> None:
                 out: Path = typer.Option(REPO / "docs" / "results.md", "--out", help="markdown page to write"),
                 quickstart: Path | None = typer.Option(None, "--quickstart", help="report JSON of `make demo`"),
                 inference: Path | None = typer.Option(None, "--inference", help="JSON of benchmarks/inference.py"),
+                notes: Path | None = typer.Option(REPO / "docs" / "results-notes.md", "--notes",
+                                                  help="markdown appended as written (what was tried; misses)"),
                 ) -> None:
         """Write the results page from the library report, the studies found under the run's
         study/ directory, and optionally the quickstart report and the inference benchmark."""
@@ -82,14 +84,16 @@ def register(app: typer.Typer) -> None:
         from pipeline.evaluate.results_page import write_results_page
         from pipeline.paths import RunPaths
 
-        for path, option in ((report, "--report"), (quickstart, "--quickstart"), (inference, "--inference")):
+        for path, option in ((report, "--report"), (quickstart, "--quickstart"), (inference, "--inference"),
+                             (notes, "--notes")):
             if path is not None and not path.is_file():
                 fail(f"{option}: no such file: {path}")
         study = RunPaths.of(cfg).root / "study"
         page = write_results_page(str(out), str(report), {k: str(study / k / "study.json") for k in ("loso", "ablation")
                                                            if (study / k / "study.json").is_file()},
                                   quickstart=str(quickstart) if quickstart else None,
-                                  inference=str(inference) if inference else None)
+                                  inference=str(inference) if inference else None,
+                                  notes=notes.read_text() if notes else None)
         say("wrote", "green", page)
         print(json.dumps({"page": page}))
 

@@ -132,8 +132,8 @@ def _ablation_table(study: list[dict], spps: tuple[int, ...]) -> list[str]:
 
 
 def write_results_page(out: str, report_json: str, studies: dict[str, str], quickstart: str | None = None,
-                       inference: str | None = None) -> str:
-    """Write the page to ``out``; returns its path."""
+                       inference: str | None = None, notes: str | None = None) -> str:
+    """Write the page to ``out``; returns its path. ``notes``: markdown appended as it is."""
     report = EvaluationReport.model_validate_json(open(report_json).read())
     rows = _Rows(report)
     held = sorted({i.scene for i in report.items if i.held_out})
@@ -187,5 +187,7 @@ def write_results_page(out: str, report_json: str, studies: dict[str, str], quic
         lines += ["## Ablation", "", f"The library model's choices, one at a time, {seeds} seeds each ({steps} steps; "
                   "relMSE: mean over seeds of the mean over the library scenes' test items, ± half the seeds' range).",
                   "", *_ablation_table(abl, spps), ""]
+    if notes:
+        lines += [notes.strip(), ""]
     atomic.write_text(out, "\n".join(lines) + "\n")
     return out

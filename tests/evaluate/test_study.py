@@ -48,7 +48,9 @@ def test_ablation_seeds_each_variant_and_the_page_reports_them(two_scene_store, 
     assert runs[-1].patches.size == 16 and runs[2].training.reconstruction == "direct"
     run_study(two_scene_store, runs, str(tmp_path / "ablation"))
     page = write_results_page(str(tmp_path / "results.md"), store_report[1],
-                              {"ablation": str(tmp_path / "ablation" / "study.json")})
+                              {"ablation": str(tmp_path / "ablation" / "study.json")},
+                              notes="## What was tried\n\nkernel sizes 5 to 21")
     text = open(page).read()
     assert "## Targets" in text and "## Ablation" in text and "| direct |" in text and "| patch-16 |" in text
     assert "best OIDN-high (mode)" in text and "mcdp study results" in text
+    assert text.rstrip().endswith("## What was tried\n\nkernel sizes 5 to 21")
