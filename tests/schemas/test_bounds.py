@@ -43,8 +43,9 @@ def test_non_finite_space_values_exit_2_naming_the_field(tmp_path, patch, field)
 @pytest.mark.parametrize("key, value", [("learning_rate", ".inf"), ("time_budget_s", ".nan")])
 def test_non_finite_training_values_exit_2(tmp_path, key, value):
     text = re.sub(rf"(?m)^  {key}: .*\n", "", (REPO / "configs" / "quickstart.yaml").read_text())
-    text = text.replace("training:\n", f"training:\n  {key}: {value}\n", 1)
+    text = re.sub(r"(?m)^training:.*\n", f"training:\n  {key}: {value}\n", text, count=1)
     text = text.replace("perturbations/", str(REPO / "configs" / "perturbations") + "/")
+    text = text.replace("../models/", str(REPO / "models") + "/")
     res = _validate(tmp_path, text)
     assert res.exit_code == 2, res.output
     assert f"training.{key}: Input should be a finite number" in res.output
