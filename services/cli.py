@@ -91,7 +91,7 @@ def validate(file: Path = typer.Argument(..., help="perturbation space or run co
 def run(config: Path = typer.Argument(..., help="run config (kind: run_config), e.g. configs/quickstart.yaml"),
         until: str = typer.Option("evaluate", "--until", help="last stage to run: dataset, patches, train or evaluate"),
         workers: int | None = typer.Option(None, "--workers", min=1,
-                                           help="local render processes (default: one per core)")) -> None:
+                                           help="local render processes (default 1: renders on every core)")) -> None:
     """Run the pipeline (dataset -> patches -> train -> evaluate, or up to --until) through
     Prefect on the embedded default (local ephemeral server, SQLite under WORK_DIR/.prefect)."""
     stages = ("dataset", "patches", "train", "evaluate")

@@ -35,10 +35,13 @@ WORKERS_ENV = "MCDP_RENDER_WORKERS"
 
 
 def default_workers() -> int:
-    """``$MCDP_RENDER_WORKERS``, else one per core this process may run on."""
+    """``$MCDP_RENDER_WORKERS``, else 1: one process already renders on every core (Dr.Jit's
+    LLVM backend and Mitsuba's thread pool); on 2 cores two processes rendered library items at
+    the same throughput (1.00x) after a 9 s start-up, and 0.85x on short runs
+    (benchmarks/orchestration.py). More help where one renderer does not fill the machine."""
     if os.environ.get(WORKERS_ENV):
         return max(1, int(os.environ[WORKERS_ENV]))
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return 1
 
 
 def _init_worker() -> None:

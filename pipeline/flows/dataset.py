@@ -2,8 +2,8 @@
 
 At most as many render tasks are submitted as can render at once (a window), so a task run the
 UI shows Running is rendering and its duration is its render time. Without a Dask cluster the
-items render on ``workers`` local processes (``pipeline.dataset.workers``; default: one per core;
-1 renders in the flow's process); with ``MCDP_DASK_ADDRESS`` set they run on that cluster, and
+items render on ``workers`` local processes (``pipeline.dataset.workers``; default 1: in the
+flow's process, whose renderer uses every core); with ``MCDP_DASK_ADDRESS`` set they run on that cluster, and
 with a CUDA variant each needs a Dask ``GPU`` resource and a slot of the ``gpu`` concurrency
 limit."""
 from __future__ import annotations
@@ -59,7 +59,7 @@ def _windowed(window: int, gpu: bool):
 def generate_dataset(config: RunConfig, store_path: str | None = None, workers: int | None = None) -> str:
     """Render every missing item of ``config.dataset`` into the store (default
     WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
-    ``$MCDP_RENDER_WORKERS``, else one per core; 1 with a CUDA variant or a Dask cluster);
+    ``$MCDP_RENDER_WORKERS``, else 1; 1 with a CUDA variant or a Dask cluster);
     returns its path."""
     path = store_path or RunPaths.of(config).store
     cfg = _loaded(config.dataset)

@@ -22,7 +22,7 @@ log = logging.getLogger(__name__)
 @flow(name="run-pipeline")
 def run_pipeline(config: RunConfig, until: Stage = "evaluate", workers: int | None = None) -> dict[str, str]:
     """The pipeline as subflows, up to and including ``until``; the dataset renders on
-    ``workers`` local processes (default: one per core). Returns the output paths
+    ``workers`` local processes (default: 1, rendering on every core). Returns the output paths
     {store, patches, model, report_html, report_json} of the stages run. The evaluation's
     artifacts (headline, results, report link) are published on this run too."""
     last = STAGES.index(until)
