@@ -25,7 +25,7 @@ from pipeline.patches.extract import extract_patches
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.loop import train
-from schemas.run import PatchConfig, TrainingConfig
+from schemas.run import SPLITS, PatchConfig, TrainingConfig
 
 
 @dataclass(frozen=True)
@@ -60,22 +60,26 @@ class StudyResult:
                 "relmse": {s: {str(k): v for k, v in by.items()} for s, by in self.relmse.items()}}
 
 
-def _by_scene(store: DatasetStore, split: str, scenes: tuple[str, ...]) -> dict[str, list[int]]:
-    out: dict[str, list[int]] = {s: [] for s in scenes}
+def _by_scene(store: DatasetStore, split: str) -> dict[str, list[int]]:
+    """Scene -> indices of the complete ``split`` items of that scene."""
+    out: dict[str, list[int]] = {}
     for i in store.complete_items(split):
-        scene = store.item_attrs(i).get("scene")
-        if scene in out:
-            out[scene].append(i)
+        out.setdefault(store.item_attrs(i).get("scene"), []).append(i)
     return out
 
 
-def _patch_store(store: DatasetStore, scenes: tuple[str, ...], cfg: PatchConfig, cache_dir: str) -> str:
-    """The patch store of the train items of ``scenes`` under ``cfg`` (extracted once)."""
+def _of(by_scene: dict[str, list[int]], scenes: tuple[str, ...]) -> dict[str, list[int]]:
+    return {s: by_scene.get(s, []) for s in scenes}
+
+
+def _patch_store(store: DatasetStore, train: dict[str, list[int]], cfg: PatchConfig, cache_dir: str) -> str:
+    """The patch store of the train items ``train`` (scene -> indices) under ``cfg`` (extracted once)."""
+    scenes = tuple(train)
     key = hashlib.sha256(json.dumps([sorted(scenes), cfg.model_dump(mode="json"), store.attrs.get("fingerprint")],
                                     sort_keys=True).encode()).hexdigest()[:12]
     path = os.path.join(cache_dir, f"patches-{key}.zarr")
     if not os.path.exists(path):
-        items = [i for ids in _by_scene(store, "train", scenes).values() for i in ids]
+        items = [i for ids in train.values() for i in ids]
         if not items:
             raise ValueError(f"no complete train items of {list(scenes)} in {store.path}")
         extract_patches((store.read_item(i) for i in items), cfg, path)
@@ -101,17 +105,18 @@ def run_study(store_path: str, runs: list[StudyRun], out_dir: str, trim: float =
     scenes; writes ``out_dir/study.json`` after each run."""
     store = DatasetStore(store_path)
     os.makedirs(out_dir, exist_ok=True)
+    split = {name: _by_scene(store, name) for name in SPLITS}
     results = []
     for n, run in enumerate(runs):
         emit("study", n, len(runs))
-        patches = _patch_store(store, run.train_scenes, run.patches, out_dir)
-        validation = [store.read_item(i) for ids in _by_scene(store, "validation", run.train_scenes).values()
+        patches = _patch_store(store, _of(split["train"], run.train_scenes), run.patches, out_dir)
+        validation = [store.read_item(i) for ids in _of(split["validation"], run.train_scenes).values()
                       for i in ids]  # of the training scenes only: nothing is selected on a scene left out
         start = time.monotonic()
         model = train(patches, run.training, os.path.join(out_dir, run.name), validation=validation or None,
                       progress=lambda step, _loss, total=run.training.total_steps: emit("train", step, total))
         summary = load_denoiser(model).extra
-        results.append(StudyResult(run, score(model, store, _by_scene(store, "test", run.test_scenes), trim),
+        results.append(StudyResult(run, score(model, store, _of(split["test"], run.test_scenes), trim),
                                    train_s=round(float(summary.get("total_s", time.monotonic() - start)), 1),
                                    steps=int(summary.get("steps", run.training.total_steps))))
         atomic.write_text(os.path.join(out_dir, "study.json"), json.dumps([r.to_dict() for r in results], indent=1))

@@ -59,7 +59,7 @@ def _windowed(window: int, gpu: bool):
 def generate_dataset(config: RunConfig, store_path: str | None = None, workers: int | None = None) -> str:
     """Render every missing item of ``config.dataset`` into the store (default
     WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
-    ``$MCDP_RENDER_WORKERS``, else 1; 1 with a CUDA variant or a Dask cluster);
+    ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask cluster);
     returns its path."""
     path = store_path or RunPaths.of(config).store
     cfg = _loaded(config.dataset)
