@@ -1,8 +1,10 @@
 """Orchestration of generate-dataset: Prefect on one and on two local render processes, and
 Prefect + Dask, against rendering the same items directly.
 
-Each round renders N fresh items into a new store four ways:
+Each round renders N fresh items into a new store five ways:
   direct     `render_item` in a loop, as `python -m pipeline.dataset` does;
+  direct-1c  the same with every thread of this process pinned to one core (one core's worth of
+             rendering: the "one worker" of a 2-core machine);
   prefect-1  the `generate-dataset` flow rendering in its own process (`workers=1`);
   prefect-2  the flow on two local render processes (`workers=2`, the default on 2 cores):
              their start-up (spawn, imports, scene build) is inside every round;
@@ -19,14 +21,18 @@ The Dask workers share the machine's cores (and the LLVM backend's threads), so 
 includes the gain or loss of rendering two items at once; negative means faster than direct.
 
     .venv/bin/python benchmarks/orchestration.py [--quick]
-Last stdout line: {"workers_2_over_1", "prefect_overhead_pct", "dask_overhead_pct",
+Last stdout line: {"cores_2_over_1", "workers_2_over_1", "prefect_overhead_pct", "dask_overhead_pct",
 "direct_s_per_item", "prefect_s_per_item", "prefect2_s_per_item", "dask_s_per_item", "items", ...}
-(``workers_2_over_1``: throughput of prefect-2 / prefect-1; target >= 1.8 on 2 cores)
+(``cores_2_over_1``: throughput of direct on every core / direct-1c, i.e. what the second core
+adds; ``workers_2_over_1``: throughput of prefect-2 / prefect-1, two render processes over one,
+each of which renders on every core)
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import shutil
 import statistics
 import sys
@@ -46,6 +52,24 @@ def _timed(fn: Callable[[], object]) -> float:
     t = time.perf_counter()
     fn()
     return time.perf_counter() - t
+
+
+@contextlib.contextmanager
+def pinned(cores: set[int]):
+    """Every thread of this process (Dr.Jit's and torch's pools included) on ``cores`` inside
+    the block; the previous affinity after it."""
+    before = os.sched_getaffinity(0)
+
+    def pin(to: set[int]) -> None:
+        for tid in os.listdir("/proc/self/task"):
+            with contextlib.suppress(OSError):  # a thread that ended meanwhile
+                os.sched_setaffinity(int(tid), to)
+
+    pin(cores)
+    try:
+        yield
+    finally:
+        pin(before)
 
 
 def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
@@ -76,6 +100,10 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     def direct(path: str) -> None:
         build_dataset(path, cfg.dataset)
 
+    def _pinned_direct(run: Callable[[str], None], path: str) -> None:
+        with pinned({min(os.sched_getaffinity(0))}):
+            run(path)
+
     server = SubprocessASGIServer()  # the ephemeral server get_client() would start; shared with Dask
     server.start()
     env = {"PREFECT_API_URL": server.api_url, "PREFECT_LOGGING_LEVEL": "WARNING",
@@ -86,6 +114,7 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
         on_dask = generate_dataset.with_options(task_runner=DaskTaskRunner(address=cluster.scheduler_address))
         modes: dict[str, Callable[[str], object]] = {
             "direct": direct,
+            "direct1c": lambda path: _pinned_direct(direct, path),
             "prefect": lambda path: threads(cfg, store_path=path, workers=1),
             "prefect2": lambda path: threads(cfg, store_path=path, workers=2),
             "dask": lambda path: on_dask(cfg, store_path=path),
@@ -121,9 +150,11 @@ def main() -> None:
         print(f"{m:8s} {per_item[m]:8.3f} {per_item[m] - per_item['direct']:13.3f}s {overhead[m]:10.1f}%",
               file=sys.stderr)
     print(json.dumps({
+        "cores_2_over_1": round(per_item["direct1c"] / per_item["direct"], 3),
         "workers_2_over_1": round(per_item["prefect"] / per_item["prefect2"], 3),
         "prefect_overhead_pct": round(overhead["prefect"], 1), "dask_overhead_pct": round(overhead["dask"], 1),
-        "direct_s_per_item": round(per_item["direct"], 4), "prefect_s_per_item": round(per_item["prefect"], 4),
+        "direct_s_per_item": round(per_item["direct"], 4),
+        "direct_1core_s_per_item": round(per_item["direct1c"], 4), "prefect_s_per_item": round(per_item["prefect"], 4),
         "prefect2_s_per_item": round(per_item["prefect2"], 4),
         "dask_s_per_item": round(per_item["dask"], 4), "items": items, "rounds": rounds,
         "resolution": preset["size"], "variant": variant}))

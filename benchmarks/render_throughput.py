@@ -1,12 +1,12 @@
 """Pipeline render throughput vs bare `mi.render` with Mitsuba's plain `path` integrator.
 
-Ours: `render_item` as the generate-dataset flow runs it (a pool of 2 task threads, renders
-serialised by the per-process render lock, store writes overlapping the next render): both half
-buffers over the spp ladder, all features with their variances, written to a zarr store.
-Baseline: one `mi.render` per item of the halves' total spp with `path`, same scene, resolution,
-max depth and variant, converted to numpy. Ours also traces each item's path-traced reference at
-the minimum reference_spp (2), and those camera samples count in ours. Rounds alternate
-ours/baseline; medians are reported. Samples = camera samples traced.
+Ours: `render_item` as the generate-dataset flow runs it with its default one render process
+(one item after another, pruning included): both half buffers over the spp ladder, all features
+with their variances, written to a fresh zarr store each round. Baseline: one `mi.render` per
+item of the halves' total spp with `path`, same scene, perturbations (the ones ours accepted),
+resolution, max depth and variant, converted to numpy. Ours also traces each item's path-traced
+reference at the minimum reference_spp (2), and those camera samples count in ours. Rounds
+alternate ours/baseline; medians are reported. Samples = camera samples traced.
 
     .venv/bin/python benchmarks/render_throughput.py [--quick]
 Last stdout line: {"ratio", "ours_msamples_s", "baseline_msamples_s", "variant", ...}
@@ -19,7 +19,6 @@ import statistics
 import sys
 import tempfile
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -38,9 +37,9 @@ def main() -> None:
 
     from pipeline.dataset import PlannedItem, open_store
     from pipeline.dataset.build import render_item
-    from pipeline.perturb import sample_perturbation
     from pipeline.scenes import apply_perturbation, build_scene, load_scene
     from schemas.io import load
+    from schemas.perturbation import Perturbation
     from schemas.render import ReferenceSettings
 
     cfg = load(Path(__file__).resolve().parents[1] / "configs" / "quickstart.yaml").dataset
@@ -49,16 +48,22 @@ def main() -> None:
     cfg.render.reference = ReferenceSettings(kind="path_traced", rel_mse_threshold=None)
     items, rounds = (4, 3) if args.quick else (8, 5)
     entry = cfg.spaces[0]
-    entry.train_count, entry.validation_count, entry.test_count = items * (rounds + 1), 0, 0
+    entry.train_count, entry.validation_count, entry.test_count = items, 0, 0
     spp_total = 2 * cfg.render.spp_ladder[-1]
     base_samples = items * spp_total * args.size * args.size
     ours_samples = items * (spp_total + cfg.render.reference_spp) * args.size * args.size
 
     base_scene = build_scene(load_scene(entry.space.scene), args.size, args.size,
                              {"type": "path", "max_depth": cfg.render.max_depth})
-    perts = [sample_perturbation(entry.space, i) for i in range(items)]
+    planned = [PlannedItem(i, "train", 0, i) for i in range(items)]
 
-    def baseline_round() -> float:
+    def ours_round(tmp: str, r: int) -> tuple[float, list[Perturbation]]:
+        path = open_store(f"{tmp}/round{r}.zarr", cfg).path
+        t = time.perf_counter()
+        attrs = [render_item(path, cfg, item) for item in planned]
+        return time.perf_counter() - t, [Perturbation.model_validate(a["perturbation"]) for a in attrs]
+
+    def baseline_round(perts: list[Perturbation]) -> float:
         t = time.perf_counter()
         for i, p in enumerate(perts):
             apply_perturbation(base_scene, p)
@@ -66,21 +71,12 @@ def main() -> None:
         return time.perf_counter() - t
 
     with tempfile.TemporaryDirectory() as tmp:
-        store = open_store(f"{tmp}/bench.zarr", cfg)
-
-        def ours_round(r: int) -> float:
-            t = time.perf_counter()
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(lambda i: render_item(store.path, cfg, PlannedItem(r * items + i, "train", 0,
-                                                                                 r * items + i)), range(items)))
-            return time.perf_counter() - t
-
-        ours_round(rounds)  # warm-up: kernels compiled and cached
-        baseline_round()
+        _, perts = ours_round(tmp, rounds)  # warm-up: kernels compiled and cached
+        baseline_round(perts)
         ours_t, base_t = [], []
         for r in range(rounds):
-            base_t.append(baseline_round())
-            ours_t.append(ours_round(r))
+            base_t.append(baseline_round(perts))
+            ours_t.append(ours_round(tmp, r)[0])
     ours = ours_samples / statistics.median(ours_t) / 1e6
     base = base_samples / statistics.median(base_t) / 1e6
     print(f"variant {variant}, {args.size}x{args.size}, {spp_total} spp/item (halves {cfg.render.spp_ladder}) "

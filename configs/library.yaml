@@ -20,6 +20,7 @@ dataset:
     max_depth: 8
     reference:
       kind: nfor                # training items: NFOR of two fresh halves at 2x the top rung
+      nfor_spp_factor: 2        # (i.e. 2x the top rung's 64 spp; cost and error: benchmarks/references.py)
       rel_mse_threshold: 5.0e-4 # validation and test items: path traced until this estimated relMSE
       max_spp: 4096           # the glass caustics stay above the threshold there (recorded per item)
 patches:

@@ -32,8 +32,9 @@ def _spp_below(spp: int, maximum: int, what: str, pixels: int) -> int:
 
 class ReferenceSettings(StrictModel):
     """How items' references are made (as the KPCN thesis, Vogels 2016, makes them). ``kind`` applies to training items:
-    ``nfor`` (default: NFOR of two fresh half buffers at 2x the top ladder rung each; cheap, and
-    only ever trained on) or ``path_traced``. Validation and test items (what models are selected
+    ``nfor`` (default: NFOR of two fresh half buffers at ``nfor_spp_factor`` x the top ladder
+    rung each, i.e. that factor x the top rung's full spp; cheap, and only ever trained on) or
+    ``path_traced``. Validation and test items (what models are selected
     and reported on) always get a path-traced reference. A path-traced reference's spp is chosen
     per item with ``rel_mse_threshold`` set (the default): doubling, from 4x the top rung, until
     its relMSE estimated from low-resolution probes is below the threshold, or ``max_spp``;
@@ -48,6 +49,13 @@ class ReferenceSettings(StrictModel):
     max_spp: int = Field(8192, ge=2, description=f"cap on an adaptive reference's total spp (at most "
                                                  f"{MAX_REFERENCE_SPP})")
     probe_resolution: int = Field(32, ge=8, le=1024, description="width in pixels of the spp probes")
+    nfor_spp_factor: int = Field(2, ge=1, le=16, description="NFOR-style references: spp as a multiple of the top "
+                                                            "rung's full spp (2, the thesis's, by default; "
+                                                            "benchmarks/references.py measures cost and error)")
+
+    def nfor_half_spp(self, spp_ladder: list[int]) -> int:
+        """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""
+        return self.nfor_spp_factor * spp_ladder[-1]
 
     @field_validator("max_spp")
     @classmethod
@@ -86,7 +94,8 @@ class RenderSettings(StrictModel):
     @model_validator(mode="after")
     def _affordable(self) -> RenderSettings:
         top = self.spp_ladder[-1]
-        ref = max(self.reference_spp, self.reference.max_spp if self.reference.rel_mse_threshold else 0, 4 * top)
+        ref = max(self.reference_spp, self.reference.max_spp if self.reference.rel_mse_threshold else 0,
+                  2 * self.reference.nfor_half_spp(self.spp_ladder))
         samples = self.width * self.height * (2 * top + ref)
         if samples > MAX_ITEM_SAMPLES:
             raise ValueError(f"one item would trace up to {_cost(samples)} ({self.width}x{self.height} px x (2 halves "

@@ -43,9 +43,18 @@ def space_fingerprint(space: PerturbationSpace) -> str:
     return _digest(space.model_dump(mode="json"))
 
 
+#: Render settings added after stores existed: (section, field) -> default. At its default such a
+#: field is left out of the fingerprint, so a store written before it was added stays resumable.
+ADDED_LATER = {("reference", "nfor_spp_factor"): 2}
+
+
 def render_fingerprint(cfg: DatasetConfig) -> str:
     """Hash of the render settings: every item of a store shares them."""
-    return _digest(cfg.render.model_dump(mode="json"))
+    dump = cfg.render.model_dump(mode="json")
+    for (section, name), default in ADDED_LATER.items():
+        if dump[section][name] == default:
+            del dump[section][name]
+    return _digest(dump)
 
 
 def space_records(cfg: DatasetConfig) -> list[dict]:

@@ -31,12 +31,13 @@ def render_item_reference(scene, space: PerturbationSpace, render: RenderSetting
     ``inline``: (image (H, W, 3) float32, non-finite count) of the reference the ladder launch
     traced at ``inline_reference_spp`` spp (then only recorded here: ``seed`` is unused).
 
-    Training items with ``render.reference.kind == 'nfor'``: ``nfor_reference`` at the top rung.
+    Training items with ``render.reference.kind == 'nfor'``: ``nfor_reference`` with halves of
+    ``nfor_spp_factor`` x the top rung.
     Otherwise path traced at ``render.reference_spp``, or, with ``rel_mse_threshold`` set, at the
     spp that low-resolution probes find for it (``probe_item``)."""
     settings = render.reference
     if split == "train" and settings.kind == "nfor":
-        return nfor_reference(scene, render.spp_ladder[-1], seed)
+        return nfor_reference(scene, settings.nfor_half_spp(render.spp_ladder), seed)
     attrs: dict = {"kind": "path_traced", "spp": render.reference_spp}
     if inline is not None:
         return ItemReference(inline[0], {**attrs, "seed": "ladder"}, inline[1], 0.0)

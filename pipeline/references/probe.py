@@ -95,7 +95,8 @@ def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: P
     """Plan the reference of the item of ``perturbation`` (``item``: its dataset index, default
     the perturbation's index in its space). Renders: call it with
     ``pipeline.render.scene.RENDER_LOCK`` held. Training items of ``render.reference.kind ==
-    'nfor'`` get NFOR's fixed 4x-top-rung spp (the NFOR time measured on the probe, scaled by
+    'nfor'`` get NFOR's fixed spp (``nfor_spp_factor`` x the top rung's full spp; the NFOR time
+    measured on the probe, scaled by
     pixels); every other item the adaptive path-traced spp for ``threshold`` / ``max_spp``,
     doubling from 4x the top rung."""
     t0 = time.perf_counter()
@@ -106,12 +107,13 @@ def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: P
     pixels = render.width * render.height
     item = perturbation.index if item is None else item
     if split == "train" and render.reference.kind == "nfor":
-        a, b = probe.halves(2 * top)
+        half = render.reference.nfor_half_spp(render.spp_ladder)
+        a, b = probe.halves(half)
         t = time.perf_counter()
         nfor(a, b, device="cpu")
         nfor_seconds = (time.perf_counter() - t) * pixels / (a["color"].shape[0] * a["color"].shape[1])
-        samples = 4 * top * pixels
-        return ReferencePlan(item, split, "nfor", 4 * top, estimate_rel_mse(a["color"], b["color"]), True, samples,
+        samples = 2 * half * pixels
+        return ReferencePlan(item, split, "nfor", 2 * half, estimate_rel_mse(a["color"], b["color"]), True, samples,
                              probe.render_seconds(samples) + nfor_seconds, probe.render_seconds(2 * top * pixels),
                              time.perf_counter() - t0)
     found = adaptive_spp(probe.colour_halves, threshold, max_spp, max(2, min(4 * top, max_spp) // 2 * 2))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 from collections import Counter
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
@@ -38,12 +39,14 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 
 def cast(scene: mi.Scene, origins: np.ndarray, directions: np.ndarray):
     """First hits of rays (N, 3) -> (t (N,) inf on a miss, geometric normals (N, 3), hit
-    points (N, 3))."""
+    points (N, 3)); one kernel launch."""
     def vec(a, kind):
         return kind(*[mi.Float(np.ascontiguousarray(a[:, i], dtype=np.float32)) for i in range(3)])
 
     si = scene.ray_intersect(mi.Ray3f(vec(origins, mi.Point3f), vec(directions, mi.Vector3f)))
-    valid = np.array(si.is_valid(), dtype=bool).reshape(-1)
+    valid = si.is_valid()
+    dr.eval(valid, si.t, si.n, si.p)
+    valid = np.array(valid, dtype=bool).reshape(-1)
     t = np.where(valid, np.array(si.t, dtype=np.float64).reshape(-1), np.inf)
     n = np.array(si.n, dtype=np.float64).reshape(3, -1).T
     p = np.array(si.p, dtype=np.float64).reshape(3, -1).T
@@ -54,7 +57,8 @@ def preview_sensor(scene: mi.Scene, size: int):
     """A ``size``-pixel-wide perspective sensor with the scene film's aspect, cached per scene;
     its ``to_world`` and ``x_fov`` follow the scene's sensor on each call."""
     info = scene_info(scene)
-    width, height = scene.sensors()[0].film().crop_size()
+    sensor = scene.sensors()[0]
+    width, height = sensor.film().crop_size()
     shape = (size, max(1, round(size * height / width)))
     if info.preview_sensor is None or tuple(info.preview_sensor.film().crop_size()) != shape:
         info.preview_sensor = mi.load_dict({
@@ -62,9 +66,9 @@ def preview_sensor(scene: mi.Scene, size: int):
             "film": {"type": "hdrfilm", "width": shape[0], "height": shape[1], "rfilter": {"type": "box"},
                      "pixel_format": "rgb"},
             "sampler": {"type": "independent"}})
-    params, source = mi.traverse(info.preview_sensor), mi.traverse(scene)
-    params["to_world"] = source["sensor.to_world"]
-    params["x_fov"] = source["sensor.x_fov"]
+    params, source = mi.traverse(info.preview_sensor), mi.traverse(sensor)
+    params["to_world"] = source["to_world"]
+    params["x_fov"] = source["x_fov"]
     params.update()
     return info.preview_sensor
 
@@ -77,15 +81,15 @@ def _path_tracer(variant: str) -> mi.Integrator:
     return mi.load_dict(PREVIEW_INTEGRATOR)
 
 
-def _primary(scene: mi.Scene, sensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """First hits of one ray through each preview pixel centre."""
+def _primary_rays(sensor) -> tuple[np.ndarray, np.ndarray]:
+    """Origins and directions (N, 3) of one ray through each pixel centre of ``sensor``."""
     w, h = sensor.film().crop_size()
     y, x = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
     rays, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(mi.Float(x.ravel()), mi.Float(y.ravel())),
                                 mi.Point2f(0.5, 0.5))
-    o = np.array(rays.o, dtype=np.float64).reshape(3, -1).T
-    d = np.array(rays.d, dtype=np.float64).reshape(3, -1).T
-    return cast(scene, o, d)
+    dr.eval(rays.o, rays.d)
+    return (np.array(rays.o, dtype=np.float64).reshape(3, -1).T,
+            np.array(rays.d, dtype=np.float64).reshape(3, -1).T)
 
 
 def flat_fraction(t: np.ndarray, n: np.ndarray, p: np.ndarray) -> float:
@@ -103,29 +107,44 @@ def evaluate(scene: mi.Scene, p: Perturbation, spec: PruningSpec, space_seed: in
              ) -> tuple[str | None, dict[str, float]]:
     """(first failed check or None, measures) of a perturbation already applied to ``scene``."""
     origin = np.asarray(p.camera.origin, dtype=np.float64)
-    measures: dict[str, float] = {}
+    target = np.asarray(p.camera.target, dtype=np.float64)
+    # every geometric check's rays in one cast: probes around the camera, the hotspot, primaries
+    rays = {}
     if spec.min_distance_m is not None:
         dirs = fibonacci_sphere(spec.probe_rays)
-        t, n, _ = cast(scene, np.repeat(origin[None], len(dirs), axis=0), dirs)
+        rays["probe"] = (np.repeat(origin[None], len(dirs), axis=0), dirs)
+    if spec.hotspot_radius_m is not None:
+        d = target - origin
+        rays["hotspot"] = (origin[None], (d / np.linalg.norm(d))[None])
+    if spec.max_flat_fraction is not None:
+        rays["primary"] = _primary_rays(preview_sensor(scene, spec.preview_size))
+    hits = {}
+    if rays:
+        t, n, hit_p = cast(scene, np.concatenate([o for o, _ in rays.values()]),
+                           np.concatenate([d for _, d in rays.values()]))
+        bounds = np.cumsum([0] + [len(o) for o, _ in rays.values()])
+        hits = {k: (t[a:b], n[a:b], hit_p[a:b]) for k, a, b in zip(rays, bounds[:-1], bounds[1:])}
+    measures: dict[str, float] = {}
+    if "probe" in hits:
+        t, n, _ = hits["probe"]
         hit = np.isfinite(t)
         if hit.any():
             measures["min_distance_m"] = float(t.min())
-            measures["back_face_fraction"] = float(np.mean((n[hit] * dirs[hit]).sum(axis=1) > 0.0))
+            measures["back_face_fraction"] = float(np.mean((n[hit] * rays["probe"][1][hit]).sum(axis=1) > 0.0))
             if measures["back_face_fraction"] > 0.5:
                 return "inside_geometry", measures
             if measures["min_distance_m"] < spec.min_distance_m:
                 return "too_close", measures
-    if spec.hotspot_radius_m is not None:
-        target = np.asarray(p.camera.target, dtype=np.float64)
-        d = target - origin
-        t, _, hit_p = cast(scene, origin[None], (d / np.linalg.norm(d))[None])
-        visible = (not np.isfinite(t[0]) or t[0] >= np.linalg.norm(d)
+    if "hotspot" in hits:
+        t, _, hit_p = hits["hotspot"]
+        distance = np.linalg.norm(target - origin)
+        visible = (not np.isfinite(t[0]) or t[0] >= distance
                    or float(np.linalg.norm(hit_p[0] - target)) <= spec.hotspot_radius_m)
         measures["hotspot_visible"] = float(visible)
         if not visible:
             return "hotspot_occluded", measures
-    if spec.max_flat_fraction is not None:
-        measures["flat_fraction"] = flat_fraction(*_primary(scene, preview_sensor(scene, spec.preview_size)))
+    if "primary" in hits:
+        measures["flat_fraction"] = flat_fraction(*hits["primary"])
         if measures["flat_fraction"] > spec.max_flat_fraction:
             return "flat_surface", measures
     if spec.min_mean_luminance is not None or spec.max_blown_fraction is not None:

@@ -59,3 +59,13 @@ def test_item_references_of_each_kind():
     assert ref.attrs["kind"] == "nfor" and ref.attrs["spp"] == 8 and ref.attrs["solver"]["fallbacks"] == 0
     assert ref.image.shape == (16, 24, 3) and np.isfinite(ref.image).all()
     assert _reference(space, nfor_kind, 1, "test").attrs["kind"] == "path_traced"  # held-out items: path traced
+
+
+def test_nfor_spp_factor_sets_the_reference_spp_and_plan():
+    space = living_room_space("diffuse", 1.0)
+    render = RENDER.model_copy(update={"reference": ReferenceSettings(kind="nfor", rel_mse_threshold=None,
+                                                                      nfor_spp_factor=4)})
+    ref = _reference(space, render, 0, "train")
+    assert ref.attrs["spp"] == 16 and ref.attrs["half_spp"] == 8  # 4 x the top rung's full 4 spp
+    plan = plan_references([(space, 0, 0, "train")], render, 0.02, 256, 16)[0]
+    assert plan.spp == 16 and plan.samples == 16 * 24 * 16
