@@ -22,7 +22,8 @@ includes the gain or loss of rendering two items at once; negative means faster 
 
     .venv/bin/python benchmarks/orchestration.py [--quick]
 Last stdout line: {"cores_2_over_1", "workers_2_over_1", "prefect_overhead_pct", "dask_overhead_pct",
-"direct_s_per_item", "prefect_s_per_item", "prefect2_s_per_item", "dask_s_per_item", "items", ...}
+"MODE_s_per_item" for each mode run, "items", ...}; `--preset library` runs direct and direct-1c only, on
+items as configs/library.yaml renders them.
 (``cores_2_over_1``: throughput of direct on every core / direct-1c, i.e. what the second core
 adds; ``workers_2_over_1``: throughput of prefect-2 / prefect-1, two render processes over one,
 each of which renders on every core)
@@ -43,9 +44,19 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-#: items per run, image side, spp ladder, reference spp, timed rounds
-FULL = {"items": 16, "size": 96, "ladder": [1, 2, 4, 8, 16], "ref_spp": 256, "rounds": 3}
-QUICK = {"items": 6, "size": 48, "ladder": [1, 2, 4, 8], "ref_spp": 64, "rounds": 2}
+ALL_MODES = ("direct", "direct1c", "prefect", "prefect2", "dask")
+#: items per run (the last one a test item where ``held_out``), image side, spp ladder, reference
+#: spp, timed rounds, modes
+PRESETS = {
+    "full": {"items": 16, "size": 96, "ladder": [1, 2, 4, 8, 16], "ref_spp": 256, "rounds": 3, "modes": ALL_MODES,
+             "held_out": 1},
+    "quick": {"items": 6, "size": 48, "ladder": [1, 2, 4, 8], "ref_spp": 64, "rounds": 2, "modes": ALL_MODES,
+              "held_out": 1},
+    # items as configs/library.yaml renders them (128 x 128, ladder 1..32, NFOR-style training
+    # references), one core against every core only
+    "library": {"items": 6, "size": 128, "ladder": [1, 2, 4, 8, 16, 32], "ref_spp": 1024, "rounds": 2,
+                "modes": ("direct", "direct1c"), "held_out": 0},
+}
 
 
 def _timed(fn: Callable[[], object]) -> float:
@@ -73,7 +84,7 @@ def pinned(cores: set[int]):
 
 
 def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
-            rounds: int) -> tuple[dict[str, list[float]], str]:
+            rounds: int, modes: tuple[str, ...], held_out: int) -> tuple[dict[str, list[float]], str]:
     """Wall times of each round by mode, and the Mitsuba variant; scratch files under ``tmp``."""
     from services.env import configure_prefect
 
@@ -94,7 +105,7 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     cfg.dataset.render.spp_ladder = ladder
     cfg.dataset.render.reference_spp = ref_spp
     entry = cfg.dataset.spaces[0]
-    entry.train_count, entry.validation_count, entry.test_count = items - 1, 0, 1
+    entry.train_count, entry.validation_count, entry.test_count = items - held_out, 0, held_out
     variant = select_variant()
 
     def direct(path: str) -> None:
@@ -104,6 +115,20 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
         with pinned({min(os.sched_getaffinity(0))}):
             run(path)
 
+    runners: dict[str, Callable[[str], object]] = {
+        "direct": direct, "direct1c": lambda path: _pinned_direct(direct, path)}
+    walls: dict[str, list[float]] = {m: [] for m in modes}
+
+    def rounds_of(runners: dict[str, Callable[[str], object]]) -> None:
+        for r in range(-1, rounds):  # round -1: warm-up
+            for mode in modes:
+                wall = _timed(lambda run=runners[mode], path=str(tmp / f"{mode}{r}.zarr"): run(path))
+                if r >= 0:
+                    walls[mode].append(wall)
+
+    if set(modes) <= set(runners):  # no flow runs: no server, no cluster
+        rounds_of(runners)
+        return walls, variant
     server = SubprocessASGIServer()  # the ephemeral server get_client() would start; shared with Dask
     server.start()
     env = {"PREFECT_API_URL": server.api_url, "PREFECT_LOGGING_LEVEL": "WARNING",
@@ -112,28 +137,21 @@ def measure(tmp: Path, items: int, size: int, ladder: list[int], ref_spp: int,
     with LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=":0",
                       env=env) as cluster:
         on_dask = generate_dataset.with_options(task_runner=DaskTaskRunner(address=cluster.scheduler_address))
-        modes: dict[str, Callable[[str], object]] = {
-            "direct": direct,
-            "direct1c": lambda path: _pinned_direct(direct, path),
-            "prefect": lambda path: threads(cfg, store_path=path, workers=1),
-            "prefect2": lambda path: threads(cfg, store_path=path, workers=2),
-            "dask": lambda path: on_dask(cfg, store_path=path),
-        }
-        walls: dict[str, list[float]] = {m: [] for m in modes}
-        for r in range(-1, rounds):  # round -1: warm-up
-            for mode, run in modes.items():
-                wall = _timed(lambda run=run, path=str(tmp / f"{mode}{r}.zarr"): run(path))
-                if r >= 0:
-                    walls[mode].append(wall)
+        rounds_of({**runners,
+                   "prefect": lambda path: threads(cfg, store_path=path, workers=1),
+                   "prefect2": lambda path: threads(cfg, store_path=path, workers=2),
+                   "dask": lambda path: on_dask(cfg, store_path=path)})
     server.stop()
     return walls, variant
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer, smaller items and rounds")
+    ap.add_argument("--quick", action="store_true", help="fewer, smaller items and rounds (--preset quick)")
+    ap.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                    help="full (default), quick, or library (library-size items; direct and direct-1c only)")
     args = ap.parse_args()
-    preset = QUICK if args.quick else FULL
+    preset = PRESETS[args.preset or ("quick" if args.quick else "full")]
     items, rounds = preset["items"], preset["rounds"]
     tmp = Path(tempfile.mkdtemp(prefix="mcdp-orchestration-"))
     try:
@@ -149,16 +167,13 @@ def main() -> None:
     for m in walls:
         print(f"{m:8s} {per_item[m]:8.3f} {per_item[m] - per_item['direct']:13.3f}s {overhead[m]:10.1f}%",
               file=sys.stderr)
-    print(json.dumps({
-        "cores_2_over_1": round(per_item["direct1c"] / per_item["direct"], 3),
-        "workers_2_over_1": round(per_item["prefect"] / per_item["prefect2"], 3),
-        "prefect_overhead_pct": round(overhead["prefect"], 1), "dask_overhead_pct": round(overhead["dask"], 1),
-        "direct_s_per_item": round(per_item["direct"], 4),
-        "direct_1core_s_per_item": round(per_item["direct1c"], 4), "prefect_s_per_item": round(per_item["prefect"], 4),
-        "prefect2_s_per_item": round(per_item["prefect2"], 4),
-        "dask_s_per_item": round(per_item["dask"], 4), "items": items, "rounds": rounds,
-        "resolution": preset["size"], "variant": variant}))
-
+    figures = {"cores_2_over_1": round(per_item["direct1c"] / per_item["direct"], 3)}
+    if "prefect" in walls:
+        figures.update({
+            "workers_2_over_1": round(per_item["prefect"] / per_item["prefect2"], 3),
+            "prefect_overhead_pct": round(overhead["prefect"], 1), "dask_overhead_pct": round(overhead["dask"], 1)})
+    figures.update({f"{m}_s_per_item": round(v, 4) for m, v in per_item.items()})
+    print(json.dumps({**figures, "items": items, "rounds": rounds, "resolution": preset["size"], "variant": variant}))
 
 if __name__ == "__main__":
     main()

@@ -13,7 +13,8 @@ them, at the config's resolution (or --size). Per item, on the same scene:
               reported as ``truth_floor``: each reference's figure is its relMSE against the
               truth minus that floor (both errors are independent, so they add).
 Reference share = reference seconds / (reference + ladder seconds). relMSE as the evaluation's
-(d^2 / (y^2 + 0.01), mean over pixels and channels), averaged over items.
+(d^2 / (y^2 + 0.01), mean over pixels and channels), averaged over items (so the noisiest scenes
+weigh most); ``item_ratio_geomean`` is the geometric mean over items of each item's ratio.
 
     .venv/bin/python benchmarks/references.py [--quick] [--config configs/library.yaml]
 The first item is rendered once before timing (kernel compilation).
@@ -28,6 +29,8 @@ import statistics
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -96,15 +99,23 @@ def main() -> None:
     def mean(name: str, key: str) -> float:
         return statistics.fmean(r[name][key] for r in rows)
 
+    def geomean_ratio(name: str) -> float:
+        """Geometric mean over items of the item's relMSE / its path-1024 relMSE (items where
+        either is within the truth's noise, <= 0, are left out)."""
+        logs = [np.log(r[name]["rel_mse"] / r["path-1024"]["rel_mse"]) for r in rows
+                if r[name]["rel_mse"] > 0 and r["path-1024"]["rel_mse"] > 0]
+        return float(np.exp(np.mean(logs))) if logs else float("nan")
+
     old = mean("path-1024", "rel_mse")
     print(f"variant {variant}, {cfg.render.width}x{cfg.render.height}, ladder {ladder} per half, "
           f"{n_items} items; relMSE against {TRUTH_SPP} spp less its floor", file=sys.stderr)
     by_factor = {str(f): {"share": round(mean(f"nfor-{f}x", "share"), 3),
                           "relmse_over_path1024": round(mean(f"nfor-{f}x", "rel_mse") / old, 3),
+                          "item_ratio_geomean": round(geomean_ratio(f"nfor-{f}x"), 3),
                           "rel_mse": round(mean(f"nfor-{f}x", "rel_mse"), 6)} for f in factors}
     for f, v in by_factor.items():
         print(f"nfor x{f}: share {v['share']:.2f}, relMSE {v['rel_mse']:.2e} = {v['relmse_over_path1024']:.2f}x "
-              f"path-1024's", file=sys.stderr)
+              f"path-1024's (per item, geometric mean: {v['item_ratio_geomean']:.2f}x)", file=sys.stderr)
     print(f"path-1024: share {mean('path-1024', 'share'):.2f}, relMSE {old:.2e}", file=sys.stderr)
     print(json.dumps({
         "nfor_share": by_factor["2"]["share"], "nfor_relmse_over_path1024": by_factor["2"]["relmse_over_path1024"],
