@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -13,6 +13,7 @@ from pipeline.nfor.prefilter import prefilter_features
 from pipeline.nfor.second_pass import second_pass
 from pipeline.nfor.selection import bandwidth_candidates, blend, mse_estimate, selection_map
 from pipeline.nfor.solve import SolveStats
+from pipeline.nfor.tiles import balanced_tile
 from pipeline.nfor.workers import tile_workers
 
 
@@ -47,9 +48,14 @@ def nfor(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], params: N
     colour, albedo, normal, depth, visibility and each ``_var``, the variance of that half's
     pixel mean). ``device``: torch device (default CUDA when available, else CPU). On the CPU the
     image's blocks go to ``torch.get_num_threads()`` worker threads, each running torch with one
-    thread (``workers.tile_workers``: torch's thread count is 1 while this runs, then restored)."""
+    thread (``workers.tile_workers``: torch's thread count is 1 while this runs, then restored);
+    the tile shrinks until there are at least as many blocks as threads (``tiles.balanced_tile``;
+    the result does not depend on it)."""
     params = params or NforParams()
     dev = _device(device)
+    threads = torch.get_num_threads() if dev.type == "cpu" else 1
+    height, width = half_a["color"].shape[:2]
+    params = replace(params, tile=balanced_tile(height, width, params.tile, threads))
     seconds: dict[str, float] = {}
     solver = SolveStats()
     clock = time.perf_counter()
@@ -62,7 +68,7 @@ def nfor(half_a: dict[str, np.ndarray], half_b: dict[str, np.ndarray], params: N
         seconds[step] = round(now - clock, 4)
         clock = now
 
-    with torch.no_grad(), tile_workers(torch.get_num_threads() if dev.type == "cpu" else 1):
+    with torch.no_grad(), tile_workers(threads):
         pair = to_pair(half_a, half_b, dev)
         features = prefilter_features(pair, params)
         lap("prefilter")

@@ -28,7 +28,9 @@ class NforParams:
     0.95x with 3) and NFOR about 15% faster. ``ridge``: relative ridge added to the unit-diagonal (Jacobi-scaled)
     normal equations of every regression window. ``tile``: side in pixels of the block of
     output pixels processed at once (a unit of work for ``workers.map_blocks``); it bounds peak
-    memory and does not change the result. 64 is about 15% faster than 32 (less halo, fewer
+    memory and does not change the result (up to float32 rounding). On the CPU it shrinks until
+    every worker thread has a block (``tiles.balanced_tile``: a 64 x 64 image, one block of 64,
+    ran 1.36x faster as four of 32 on 2 threads). 64 is about 15% faster than 32 (less halo, fewer
     calls) at about 40 MB of block temporaries per worker thread."""
 
     prefilter: NlMeansParams = NlMeansParams(patch_radius=3, window_radius=5, k=0.5)

@@ -15,6 +15,15 @@ def tiles(height: int, width: int, tile: int) -> Iterator[tuple[int, int, int, i
             yield y0, min(height, y0 + tile), x0, min(width, x0 + tile)
 
 
+def balanced_tile(height: int, width: int, tile: int, threads: int, smallest: int = 16) -> int:
+    """``tile`` halved until the image has at least ``threads`` blocks (or the tile reaches
+    ``smallest`` pixels), so no worker thread idles on an image of fewer blocks than threads: a
+    64 x 64 image is one block of 64 but four of 32."""
+    while tile > smallest and len(list(tiles(height, width, tile))) < threads:
+        tile = max(smallest, tile // 2)
+    return tile
+
+
 def pad(x: torch.Tensor, halo: int) -> torch.Tensor:
     """(N, C, H, W) -> (N, C, H + 2 halo, W + 2 halo), zeros outside the image."""
     return tf.pad(x, (halo, halo, halo, halo))

@@ -22,3 +22,12 @@ def test_box_sum_is_the_sum_over_each_box():
             for dx in range(n):
                 expect += x[..., dy:dy + 13 - 2 * r, dx:dx + 11 - 2 * r]
         torch.testing.assert_close(box_sum(x, r), expect, rtol=1e-6, atol=1e-6)
+
+
+def test_balanced_tile_gives_every_thread_a_block():
+    from pipeline.nfor.tiles import balanced_tile, tiles
+
+    assert balanced_tile(64, 64, 64, 1) == 64  # one thread: the configured tile
+    assert balanced_tile(64, 64, 64, 2) == 32 and len(list(tiles(64, 64, 32))) == 4
+    assert balanced_tile(128, 128, 64, 2) == 64  # four blocks already
+    assert balanced_tile(20, 20, 64, 8) == 16  # never below the smallest tile
