@@ -50,8 +50,9 @@ def main() -> None:
 
     variant = select_variant()
     from pipeline.core.threads import apply_threads
-    from pipeline.evaluate.metrics import EPS, relmse
+    from pipeline.evaluate.metrics import relmse
     from pipeline.perturb.sampling import render_seeds
+    from pipeline.references.adaptive import estimate_rel_mse
     from pipeline.references.nfor_style import nfor_reference
     from pipeline.render.ladder import render_ladder, render_reference
     from pipeline.render.pruning import sample_valid_perturbation
@@ -86,7 +87,7 @@ def main() -> None:
         a, _, _ = render_reference(scene, TRUTH_SPP // 2, s_a)
         b, _, _ = render_reference(scene, TRUTH_SPP // 2, s_b)
         truth = 0.5 * (a + b)
-        floor = float(((a - b) ** 2 / 4.0 / (truth ** 2 + EPS)).mean())
+        floor = estimate_rel_mse(a, b)
         row = {"scene": space.scene, "item": local, "ladder_s": ladder_s, "truth_floor": floor}
         for name in images:
             row[name] = {"rel_mse": relmse(images[name], truth) - floor, "seconds": seconds[name],

@@ -19,7 +19,7 @@ def balanced_tile(height: int, width: int, tile: int, threads: int, smallest: in
     """``tile`` halved until the image has at least ``threads`` blocks (or the tile reaches
     ``smallest`` pixels), so no worker thread idles on an image of fewer blocks than threads: a
     64 x 64 image is one block of 64 but four of 32."""
-    while tile > smallest and len(list(tiles(height, width, tile))) < threads:
+    while tile > smallest and -(-height // tile) * -(-width // tile) < threads:
         tile = max(smallest, tile // 2)
     return tile
 

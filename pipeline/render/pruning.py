@@ -116,8 +116,10 @@ def evaluate(scene: mi.Scene, p: Perturbation, spec: PruningSpec, space_seed: in
     if spec.hotspot_radius_m is not None:
         d = target - origin
         rays["hotspot"] = (origin[None], (d / np.linalg.norm(d))[None])
+    previews = spec.min_mean_luminance is not None or spec.max_blown_fraction is not None
+    sensor = preview_sensor(scene, spec.preview_size) if previews or spec.max_flat_fraction is not None else None
     if spec.max_flat_fraction is not None:
-        rays["primary"] = _primary_rays(preview_sensor(scene, spec.preview_size))
+        rays["primary"] = _primary_rays(sensor)
     hits = {}
     if rays:
         t, n, hit_p = cast(scene, np.concatenate([o for o, _ in rays.values()]),
@@ -147,8 +149,7 @@ def evaluate(scene: mi.Scene, p: Perturbation, spec: PruningSpec, space_seed: in
         measures["flat_fraction"] = flat_fraction(*hits["primary"])
         if measures["flat_fraction"] > spec.max_flat_fraction:
             return "flat_surface", measures
-    if spec.min_mean_luminance is not None or spec.max_blown_fraction is not None:
-        sensor = preview_sensor(scene, spec.preview_size)
+    if previews:
         img = np.array(mi.render(scene, sensor=sensor, integrator=_path_tracer(mi.variant()), spp=spec.preview_spp,
                                  seed=preview_seed(space_seed, p.index, p.attempt)))[..., :3]
         lum = np.nan_to_num(img, nan=0.0, posinf=1e6) @ LUMINANCE
