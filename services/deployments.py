@@ -86,7 +86,8 @@ async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightl
                 training_cron: str = TRAINING_CRON, working_dir: str) -> list[tuple[DeploymentSpec, Any]]:
     """(spec, RunnerDeployment) for every entry of ``DEPLOYMENTS``: module entrypoints (the project
     is installed where workers run), typed parameter forms whose ``config`` (where the flow has
-    one) defaults to ``defaults``, parameter schemas enforced by the server, flow runs started
+    one) defaults to ``defaults`` (the fields it sets, so that the flow's own defaults are not
+    sent as set values), parameter schemas enforced by the server, flow runs started
     in ``working_dir``. Without ``defaults`` the schedules are created inactive."""
     import inspect
 
@@ -98,7 +99,7 @@ async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightl
     for spec in DEPLOYMENTS.values():
         flow = spec.flow()
         takes_config = "config" in inspect.signature(flow.fn).parameters
-        params = {"config": defaults.model_dump(mode="json")} if defaults is not None and takes_config else {}
+        params = {"config": defaults.model_dump(mode="json", exclude_unset=True)} if defaults is not None and takes_config else {}
         schedule = (Cron(crons[spec.schedule], timezone="UTC", active=defaults is not None, slug=spec.schedule)
                     if spec.schedule else None)
         out.append((spec, await flow.ato_deployment(

@@ -43,3 +43,20 @@ def test_list_items_are_addressed_by_index():
     assert params["config"]["dataset"]["spaces"][0]["train_count"] == 9
     with pytest.raises(SpecError, match="3 is not an index"):
         parameters(load(path), ["config.dataset.spaces.3.train_count=9"], lookup("generate-dataset"), str(path))
+
+
+@pytest.mark.parametrize("config", ["quickstart.yaml", "library.yaml"])
+def test_served_parameters_carry_only_what_the_config_sets(config):
+    """A worker validates the parameters into a RunConfig: defaults the user never set must not
+    arrive as set values (a fine-tuning run would take them for architecture it asked for)."""
+    from pipeline.train.warm_start import warm_start
+    from schemas.run import RunConfig
+
+    path = REPO / "configs" / config
+    cfg = load(path)
+    for name in ("train", "full-pipeline", "scheduled-training"):
+        served = RunConfig.model_validate(parameters(cfg, [], lookup(name), str(path))["config"])
+        assert served == cfg
+        assert served.training.model_fields_set == cfg.training.model_fields_set
+    if cfg.training.init_from is not None:  # the quickstart fine-tunes the shipped model
+        assert warm_start(served.training).cfg.backbone == "unet"
