@@ -27,6 +27,7 @@ from pipeline.render.ladder import render_ladder
 from pipeline.render.pruning import sample_valid_perturbation
 from pipeline.render.scene import RENDER_LOCK, render_scene
 from pipeline.store import DatasetStore, StoreError
+from pipeline.store.lock import store_lock
 from schemas.run import SPLITS, DatasetConfig
 
 #: Runs ``render_item`` for each of the items given, yielding as each one is done (any order).
@@ -60,7 +61,13 @@ def _check_spaces(path: str, stored: list[dict], wanted: list[dict]) -> None:
 
 def open_store(path: str, cfg: DatasetConfig) -> DatasetStore:
     """Create the store for ``cfg`` at ``path``, or reopen one made with the same render settings
-    whose spaces are the first of ``cfg.spaces`` (appended spaces are recorded)."""
+    whose spaces are the first of ``cfg.spaces`` (appended spaces are recorded); holds the
+    store's writer lock (``pipeline.store.lock``) while it writes."""
+    with store_lock(path):
+        return _open_store(path, cfg)
+
+
+def _open_store(path: str, cfg: DatasetConfig) -> DatasetStore:
     spaces = space_records(cfg)
     store = DatasetStore.create(path, {
         "fingerprint": render_fingerprint(cfg),
@@ -137,13 +144,15 @@ def serial(store_path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Ite
 def build_dataset(path: str, cfg: DatasetConfig, run: ItemRunner = serial) -> str:
     """Render every missing item of ``cfg`` into the store at ``path`` with ``run`` (default: one
     after another here; the generate-dataset flow passes Prefect tasks); resumes. Emits
-    ``render`` progress events."""
-    store = open_store(path, cfg)
-    todo = missing_items(store, cfg)
-    total = len(plan_items(cfg))
-    done = total - len(todo)
-    progress.emit("render", done, total)
-    for _ in run(path, cfg, todo):
-        done += 1
+    ``render`` progress events. Holds the store's writer lock throughout: a second build of
+    the same store at the same time is refused (StoreError naming the holder)."""
+    with store_lock(path):
+        store = open_store(path, cfg)
+        todo = missing_items(store, cfg)
+        total = len(plan_items(cfg))
+        done = total - len(todo)
         progress.emit("render", done, total)
+        for _ in run(path, cfg, todo):
+            done += 1
+            progress.emit("render", done, total)
     return path
