@@ -6,7 +6,8 @@ Inputs follow docs/exr-channels.md: one multi-layer EXR as written by `mcdp expo
 the same names. The output EXR has one ``color`` layer. Human output goes to stderr, the last
 stdout line is one JSON object.
 
-Exit codes: 0 written; 2 a malformed option, file or checkpoint, or more than
+Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
+the inputs, or more than
 ``--max-nonfinite`` of the input pixels non-finite (nothing written); 3 the output would hold
 non-finite values (nothing written).
 """
@@ -36,6 +37,18 @@ def _layers(path: Path, option: str, layer: str) -> dict:
         return read_exr(str(path), bare_layer=layer if layer in ("color", "albedo", "normal") else None)
     except (OSError, ValueError) as exc:
         fail(f"{option}: cannot read {path} as an EXR: {exc}")
+
+
+def check_output(out: Path, inputs: dict[str, Path | None]) -> None:
+    """Exit 2 when ``out`` is one of the inputs (option -> path; the same file by any name,
+    symlinks and hard links included): denoising must never overwrite what it reads."""
+    target = out.resolve()
+    for option, path in inputs.items():
+        if path is None:
+            continue
+        same = path.resolve() == target or (out.exists() and path.exists() and out.samefile(path))
+        if same:
+            fail(f"--out: {out} is the {option} input; write the denoised image to another path")
 
 
 def gather_buffers(color: Path, features: dict[str, Path | None]) -> dict:
@@ -82,13 +95,15 @@ def register(app: typer.Typer) -> None:
         from pipeline.train.checkpoint import check_buffers, load_denoiser, nonfinite_pixels
         from pipeline.train.shipped import feature_set_for, needed_layers, shipped_model
 
-        buffers = gather_buffers(color, dict(zip(FEATURE_OPTIONS, (albedo, normal, depth, visibility))))
+        features = dict(zip(FEATURE_OPTIONS, (albedo, normal, depth, visibility)))
+        buffers = gather_buffers(color, features)
         if model is None:
             feature_set = feature_set_for(buffers)
             if feature_set is None:
                 fail(f"--color: got layers {', '.join(sorted(buffers))}; the shipped models need {needed_layers()}: "
                      "pass --albedo and --normal (or --model)")
             model = shipped_model(feature_set)
+        check_output(out, {"--color": color, **{f"--{k}": v for k, v in features.items()}, "--model": model})
         if not model.is_file():
             fail(f"--model: no such checkpoint: {model}")
         try:
@@ -114,8 +129,11 @@ def register(app: typer.Typer) -> None:
             fail(f"the denoised image would hold {nonfinite_out} of {h * w} pixels with NaN or infinite values; "
                  f"nothing written to {out} (an input far outside the training range, or a broken model)",
                  EXIT_NONFINITE_OUTPUT)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_exr(str(out), {"color": result}, {**read_exr_attrs(str(color)), "half": "denoised"})
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            write_exr(str(out), {"color": result}, {**read_exr_attrs(str(color)), "half": "denoised"})
+        except OSError as exc:
+            fail(f"--out: cannot write {out} ({exc.strerror or exc}); give a path in a folder you can write")
         say("denoised", "green", f"{w}x{h} in {seconds:.2f} s with {model.name} (inputs: "
             f"{denoiser.cfg.feature_set}: {', '.join(names)}) -> {out}"
             + (f" ({bad} non-finite input pixels zeroed)" if bad else ""))

@@ -26,20 +26,22 @@ def _sha256(path: Path) -> str:
 
 
 def build_card(model: Path, config_path: Path, feature_set: str, store: str, patches: str) -> dict:
-    """The card of a freshly trained model: its training config and summary (steps, how it
-    stopped, best validation scores), the data it saw (the store's render fingerprint and spaces,
+    """The card of a freshly trained model: its file's SHA-256 and its content digest (checked
+    whenever the model is loaded), its training config and summary (steps, how it stopped, best
+    validation scores), the data it saw (the store's render fingerprint and spaces,
     the patch store's items and settings) and the command that retrains it."""
-    import torch
     import zarr
 
     from pipeline.store import DatasetStore
+    from pipeline.train.checkpoint import DIGEST_KEY, read_checkpoint
 
-    ckpt = torch.load(model, weights_only=True)
+    ckpt = read_checkpoint(str(model))
     extra = ckpt["extra"]
     attrs = DatasetStore(store).attrs
     patch_attrs = dict(zarr.open_group(patches, mode="r").attrs)
     return {
         "feature_set": feature_set, "file": model.name, "sha256": _sha256(model), "bytes": model.stat().st_size,
+        DIGEST_KEY: ckpt[DIGEST_KEY],
         "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "config": str(config_path.relative_to(REPO)) if config_path.is_relative_to(REPO) else str(config_path),
         "training": ckpt["config"], "steps": ckpt["steps"], "steps_done": extra.get("steps"),

@@ -4,13 +4,15 @@ A checkpoint is a ``torch.save`` dict of plain types (loadable with ``weights_on
 ``version``, ``config`` (TrainingConfig dump), ``features`` (the pre-processor's channel layout),
 ``state_dict`` (network weights and normalisation statistics), ``steps`` and ``extra`` (training
 summary). It is self-contained: denoising needs no patch store. A resumable checkpoint also has
-``training`` (``state.training_payload``).
+``training`` (``state.training_payload``). ``digest`` is ``content_digest`` of everything else
+(``pipeline.train.digest``): a checkpoint whose content no longer matches it, or whose card
+(``shipped.card_path``) names another digest, is refused.
 """
 from __future__ import annotations
 
 import logging
-import pickle
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -19,13 +21,18 @@ from pydantic import ValidationError
 from pipeline.core.atomic import atomic_path
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
+from pipeline.train.digest import content_digest
 from pipeline.train.model import DenoisingNet
 from pipeline.train.preprocess import INPUT_BUFFERS, feature_layout, sanitize, to_tensors
+from pipeline.train.shipped import read_card
 from pipeline.train.tiling import tiled
 from schemas.run import TrainingConfig
 
-#: 3: zero-padded convs (2 reflect-padded them: same weights, other outputs, so 2 is refused).
-CHECKPOINT_VERSION = 3
+#: 4: carries its ``digest``; 3: zero-padded convs, no digest (read, with a warning: its content
+#: cannot be checked); 2 reflect-padded them (same weights, other outputs: refused).
+CHECKPOINT_VERSION = 4
+READABLE_VERSIONS = (3, 4)
+DIGEST_KEY = "digest"
 #: Default tile core of ``Denoiser.denoise`` (pixels per side). Memory is bounded by the region
 #: (tile + 2 x margin)^2: about 1 KB per region pixel for the default network (~0.3 GB at 512).
 TILE = 512
@@ -45,46 +52,82 @@ def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: 
     }
     if training is not None:
         payload["training"] = training
+    payload[DIGEST_KEY] = content_digest(payload)
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 
 
+class CheckpointError(ValueError):
+    """A file that is not a checkpoint this code can use (the message names the path and why)."""
+
+
 def read_checkpoint(path: str) -> dict:
-    """The checkpoint dict, after checking it is one this code can use: a ValueError naming the
-    path and the problem for anything else (not a torch file, truncated, a pickle payload, not a
-    dict, a key missing or of the wrong type, another version, non-finite weights)."""
+    """The checkpoint dict, after checking it is one this code can use: a CheckpointError (a
+    ValueError) naming the path and the problem for anything else, never another exception (not
+    a torch file, truncated, a pickle payload, not a dict, content that does not match its
+    digest or its card's, a key missing or of the wrong type, another version, non-finite
+    weights)."""
     try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ValueError(f"{path}: not a checkpoint this code can read ({first[:200]})") from None
+        return _checked(path)
+    except CheckpointError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - whatever a damaged file makes torch or the checks raise
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "no message"
+        raise CheckpointError(f"{path}: not a checkpoint this code can read ({type(exc).__name__}: "
+                              f"{first[:200]})") from None
+
+
+def _checked(path: str) -> dict:
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(ckpt, dict):
-        raise ValueError(f"{path}: holds a {type(ckpt).__name__}, not a checkpoint dict")
-    if ckpt.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: checkpoint version {ckpt.get('version')!r:.40}, this code reads "
-                         f"{CHECKPOINT_VERSION} (the network changed; retrain)")
+        raise CheckpointError(f"{path}: holds a {type(ckpt).__name__}, not a checkpoint dict")
+    if ckpt.get("version") not in READABLE_VERSIONS:
+        raise CheckpointError(f"{path}: checkpoint version {ckpt.get('version')!r:.40}, this code reads "
+                              f"{', '.join(map(str, READABLE_VERSIONS))} (the network changed; retrain)")
+    _check_digest(path, ckpt)
     kinds = {"config": dict, "features": dict, "state_dict": dict, "steps": int}
     wrong = [k for k, kind in kinds.items() if not isinstance(ckpt.get(k), kind)]
     if wrong:
-        raise ValueError(f"{path}: key(s) {', '.join(wrong)} missing or of the wrong type")
+        raise CheckpointError(f"{path}: key(s) {', '.join(wrong)} missing or of the wrong type")
     try:
         cfg = TrainingConfig.model_validate(ckpt["config"])
     except ValidationError as exc:
-        raise ValueError(f"{path}: its training config is invalid ({exc.errors()[0]['loc']}: "
-                         f"{exc.errors()[0]['msg']})") from None
+        raise CheckpointError(f"{path}: its training config is invalid ({exc.errors()[0]['loc']}: "
+                              f"{exc.errors()[0]['msg']})") from None
     if ckpt["features"] != feature_layout(cfg.color_features, cfg.feature_set):
-        raise ValueError(f"{path}: trained on features {ckpt['features']}, this code computes "
-                         f"{feature_layout(cfg.color_features, cfg.feature_set)}")
+        raise CheckpointError(f"{path}: trained on features {ckpt['features']}, this code computes "
+                              f"{feature_layout(cfg.color_features, cfg.feature_set)}")
     tensors = ckpt["state_dict"]
     if not all(isinstance(v, torch.Tensor) for v in tensors.values()):
-        raise ValueError(f"{path}: state_dict holds values that are not tensors")
+        raise CheckpointError(f"{path}: state_dict holds values that are not tensors")
     bad = {k: int((~torch.isfinite(v)).sum()) for k, v in tensors.items() if v.is_floating_point()}
     bad = {k: n for k, n in bad.items() if n}
     if bad:
-        raise ValueError(f"{path}: {sum(bad.values())} weights are NaN or infinite (in {', '.join(sorted(bad)[:3])}"
-                         f"{' ...' if len(bad) > 3 else ''}); the training diverged: retrain, e.g. with a lower "
-                         "learning_rate")
+        raise CheckpointError(f"{path}: {sum(bad.values())} weights are NaN or infinite (in "
+                              f"{', '.join(sorted(bad)[:3])}{' ...' if len(bad) > 3 else ''}); the training diverged: "
+                              "retrain, e.g. with a lower learning_rate")
     return ckpt
+
+
+def _check_digest(path: str, ckpt: dict) -> None:
+    """CheckpointError when the content differs from the digest it carries (required from
+    version 4) or from the digest its card names."""
+    stored = ckpt.get(DIGEST_KEY)
+    if stored is None and ckpt["version"] < 4:
+        log.warning("%s: a version-%d checkpoint without a digest: its content cannot be checked (saving it "
+                    "again adds one)", path, ckpt["version"])
+        return
+    actual = content_digest({k: v for k, v in ckpt.items() if k != DIGEST_KEY})
+    if stored != actual:
+        raise CheckpointError(f"{path}: its content does not match its digest (the file was altered or damaged); "
+                              "use an intact copy or retrain")
+    try:
+        card = read_card(Path(path))
+    except (OSError, ValueError):  # not a card (or a damaged one): the file's own digest held
+        card = None
+    if isinstance(card, dict) and DIGEST_KEY in card and card[DIGEST_KEY] != actual:
+        raise CheckpointError(f"{path}: its content does not match the digest of its card {Path(path).stem}.json "
+                              "(the file was replaced or altered); use the file the card describes or retrain")
 
 
 def check_buffers(buffers: Mapping[str, np.ndarray], names: tuple[str, ...] = INPUT_BUFFERS) -> tuple[int, int]:
@@ -145,7 +188,8 @@ def load_denoiser(path: str, device: str = "cpu") -> Denoiser:
     model = DenoisingNet(cfg)
     try:
         model.load_state_dict(ckpt["state_dict"])
-    except RuntimeError as exc:
-        raise ValueError(f"{path}: its weights do not fit the network its config describes "
-                         f"({str(exc).splitlines()[0][:200]})") from None
+    except Exception as exc:  # noqa: BLE001 - keys, shapes or dtypes that do not fit
+        raise CheckpointError(f"{path}: its weights do not fit the network its config describes "
+                              f"({str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__})"
+                              ) from None
     return Denoiser(model, cfg, int(ckpt["steps"]), resolve_device(device), ckpt.get("extra"))

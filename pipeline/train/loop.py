@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import logging
 import os
-import pickle
 from collections.abc import Callable, Iterator
 from time import monotonic
 
@@ -69,7 +68,7 @@ def _resumable(path: str, cfg: TrainingConfig, data: dict) -> dict | None:
     try:
         ckpt = read_checkpoint(path)
         saved = TrainingConfig.model_validate(ckpt["config"])
-    except (ValueError, RuntimeError, KeyError, EOFError, pickle.UnpicklingError) as exc:
+    except ValueError as exc:  # CheckpointError, or a config this code no longer validates
         log.warning("not resuming from %s (%s); training afresh", path, exc)
         return None
     same = saved.model_dump(exclude=RESUMABLE_CHANGES) == cfg.model_dump(exclude=RESUMABLE_CHANGES)

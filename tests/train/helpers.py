@@ -52,3 +52,13 @@ def randomize(model: torch.nn.Module, seed: int = 0, std: float = 0.2) -> torch.
         for p in model.parameters():
             p.copy_(torch.randn(p.shape, generator=g) * std)
     return model
+
+
+def resealed(ckpt: dict) -> dict:
+    """``ckpt`` with its digest recomputed over its (edited) content: what a writer of that
+    content would have saved, e.g. a diverged run's NaN weights."""
+    from pipeline.train.checkpoint import DIGEST_KEY
+    from pipeline.train.digest import content_digest
+
+    body = {k: v for k, v in ckpt.items() if k != DIGEST_KEY}
+    return {**body, DIGEST_KEY: content_digest(body)}

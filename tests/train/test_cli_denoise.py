@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from pipeline.export.exr import read_exr, write_exr
 from pipeline.train.checkpoint import load_denoiser
 from services.cli_denoise import register
+from tests.train.helpers import resealed
 
 app = typer.Typer()
 register(app)
@@ -75,14 +76,17 @@ def test_malformed_checkpoints_are_refused_in_one_line(trained, held_out, tmp_pa
         (tmp_path / name).write_bytes(data)
     torch.save([1, 2, 3], tmp_path / "list.pt")
     torch.save({"payload": _Payload()}, tmp_path / "pickle.pt")
-    torch.save({k: v for k, v in ckpt.items() if k != "state_dict"}, tmp_path / "nostate.pt")
+    torch.save(resealed({k: v for k, v in ckpt.items() if k != "state_dict"}), tmp_path / "nostate.pt")
     nan = {**ckpt, "state_dict": {k: v.clone() for k, v in ckpt["state_dict"].items()}}
     next(v for v in nan["state_dict"].values() if v.is_floating_point())[0] = float("nan")
-    torch.save(nan, tmp_path / "nan.pt")
+    torch.save(resealed(nan), tmp_path / "nan.pt")
+    torch.save(nan, tmp_path / "altered.pt")  # the weight changed, the digest did not
+    (tmp_path / "passwd.pt").write_bytes(b"root:x:0:0:root:/root:/bin/bash\n")
     expect = {"truncated.pt": "not a checkpoint this code can read", "random.pt": "not a checkpoint",
               "list.pt": "holds a list", "pickle.pt": "not a checkpoint", "nostate.pt": "state_dict",
-              "nan.pt": "1 weights are NaN or infinite"}
-    for name, message in expect.items():
+              "nan.pt": "1 weights are NaN or infinite", "altered.pt": "does not match its digest",
+              "passwd.pt": "not a checkpoint this code can read", "/etc/passwd": "not a checkpoint"}
+    for name, message in expect.items():  # tmp_path / "/etc/passwd" is /etc/passwd
         res = runner.invoke(app, ["denoise", "--model", str(tmp_path / name), "--color", full,
                                   "--out", str(tmp_path / "out.exr")])
         _one_line_error(res, 2, "--model", message)
@@ -117,7 +121,7 @@ def test_non_finite_inputs_and_outputs_exit_non_zero_with_the_count(trained, hel
     ckpt = torch.load(trained, weights_only=True)
     ckpt["state_dict"] = {k: v * 1e30 if v.is_floating_point() and v.ndim == 4 else v
                           for k, v in ckpt["state_dict"].items()}  # finite weights, overflowing activations
-    torch.save(ckpt, tmp_path / "wild.pt")
+    torch.save(resealed(ckpt), tmp_path / "wild.pt")
     (tmp_path / "out.exr").unlink()
     res = runner.invoke(app, ["denoise", "--model", str(tmp_path / "wild.pt"), "--color", _full_exr(
         tmp_path, held_out[0].buffers(4), "clean.exr"), "--out", str(tmp_path / "out.exr")])
@@ -166,3 +170,20 @@ def test_plain_renders_get_the_shipped_model_their_layers_allow(trained, trained
     assert res.exit_code == 0 and json.loads(res.stdout.strip().splitlines()[-1])["feature_set"] == "full"
     res = runner.invoke(app, ["denoise", "--model", trained, *args[1:], *aux])
     assert res.exit_code == 2 and "color_var" in res.output and "(full)" in res.output
+
+
+def test_an_output_that_is_an_input_is_refused_and_the_input_kept(trained, held_out, tmp_path, monkeypatch):
+    buffers = held_out[0].buffers(4)
+    full = _full_exr(tmp_path, buffers)
+    albedo = tmp_path / "albedo.exr"
+    write_exr(str(albedo), {"albedo": buffers["albedo"], "albedo_var": buffers["albedo_var"]}, {})
+    (tmp_path / "link.exr").symlink_to(full)
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path / "sub")
+    before = {p: p.read_bytes() for p in (tmp_path / "in.exr", albedo)}
+    for out, option in [(full, "--color"), (str(tmp_path / "link.exr"), "--color"), ("../albedo.exr", "--albedo"),
+                        (trained, "--model")]:
+        res = runner.invoke(app, ["denoise", "--model", trained, "--color", full, "--albedo", str(albedo),
+                                  "--out", out])
+        _one_line_error(res, 2, f"--out: {out} is the {option} input")
+    assert {p: p.read_bytes() for p in before} == before

@@ -10,7 +10,7 @@ from pipeline.train.checkpoint import Denoiser, load_denoiser, save_checkpoint
 from pipeline.train.loop import fit_normalizers, train
 from pipeline.train.loss import mape, relmse
 from pipeline.train.model import DenoisingNet
-from tests.train.helpers import randomize
+from tests.train.helpers import randomize, resealed
 
 
 def _score(metric, denoiser: Denoiser, items, spp: int) -> tuple[float, float]:
@@ -88,7 +88,7 @@ def test_load_rejects_foreign_checkpoints(trained, tmp_path):
     ckpt = torch.load(trained, weights_only=True)
     for change, match in [({"version": 2}, "retrain"), ({"features": {"log_color": 3}}, "features")]:  # 2: reflect pads
         path = str(tmp_path / "bad.pt")
-        torch.save({**ckpt, **change}, path)
+        torch.save(resealed({**ckpt, **change}), path)
         with pytest.raises(ValueError, match=match):
             load_denoiser(path)
 
