@@ -54,6 +54,15 @@ class _SpecLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error in one line: the problem and where it is (PyYAML's own text spans lines)."""
+    problem = getattr(exc, "problem", None) or str(exc).strip().splitlines()[0]
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    if isinstance(exc, yaml.constructor.ConstructorError) and "constructor for the tag" in problem:
+        problem += " (tags that make Python objects are refused; write plain values)"
+    return problem if mark is None else f"{problem} (line {mark.line + 1}, column {mark.column + 1})"
+
+
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
@@ -82,8 +91,10 @@ def load_document(path: str | Path) -> dict[str, Any]:
         raise SpecError(f"{p}: not a text file (UTF-8 {'JSON' if is_json else 'YAML'} expected: {exc})") from None
     try:
         data = json.loads(text, object_pairs_hook=_unique_keys) if is_json else yaml.load(text, Loader=_SpecLoader)
-    except (ValueError, yaml.YAMLError) as exc:  # JSONDecodeError is a ValueError
-        raise SpecError(f"{p}: not valid {'JSON' if is_json else 'YAML'}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"{p}: not valid YAML: {_yaml_problem(exc)}") from None
+    except ValueError as exc:  # JSONDecodeError is a ValueError, and so is a duplicate key
+        raise SpecError(f"{p}: not valid JSON: {exc}") from None
     except RecursionError:
         raise SpecError(f"{p}: nested too deeply to be a spec") from None
     if not isinstance(data, dict):

@@ -7,13 +7,22 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import Field, field_validator, model_validator
 
 from schemas.base import StrictModel
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+#: Largest coordinate, translation and length a space may give (metres): 100 km. Scenes are
+#: rooms to city blocks; beyond this single-precision rendering breaks down (a camera box at
+#: 1e30 m validated, then failed in pruning).
+MAX_DISTANCE_M = 1e5
+#: Largest factor a light's or the environment's emission may be scaled by.
+MAX_INTENSITY_SCALE = 1e4
+#: Largest sun radiance of the procedural sky (linear RGB units).
+MAX_SUN_RADIANCE = 1e6
+Coordinate = Annotated[float, Field(ge=-MAX_DISTANCE_M, le=MAX_DISTANCE_M)]
+Vec3 = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
 RGB = Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=3, max_length=3)]
 Weight = Annotated[float, Field(gt=0.0, description="relative probability of this choice")]
 #: File suffixes of USD scenes (anything else is a built-in scene name).
@@ -43,13 +52,22 @@ def _range(lo: float, hi: float) -> Range:
 
 
 class PositiveRange(Range):
-    """Interval of strictly positive values (lengths in metres, scale factors)."""
+    """Interval of strictly positive lengths in metres, at most ``MAX_DISTANCE_M``."""
 
     @model_validator(mode="after")
     def _positive(self) -> PositiveRange:
         if self.min <= 0.0:
             raise ValueError(f"min ({self.min}) must be > 0")
+        if self.max > MAX_DISTANCE_M:
+            raise ValueError(f"max ({self.max:g}) must be <= {MAX_DISTANCE_M:g} m")
         return self
+
+
+def _scale_range(v: Range, what: str, limit: float = MAX_INTENSITY_SCALE) -> Range:
+    """``v`` when it lies in [0, ``limit``]; ValueError naming ``what`` otherwise."""
+    if v.min < 0.0 or v.max > limit:
+        raise ValueError(f"{what} must lie inside [0, {limit:g}] (got [{v.min:g}, {v.max:g}])")
+    return v
 
 
 class UnitRange(Range):
@@ -253,9 +271,7 @@ class SkyEnvironment(StrictModel):
     @field_validator("sun_radiance")
     @classmethod
     def _radiance(cls, v: Range) -> Range:
-        if v.min < 0.0:
-            raise ValueError("sun radiance must be >= 0")
-        return v
+        return _scale_range(v, "sun radiance", MAX_SUN_RADIANCE)
 
 
 class UniformEnvironment(ColorRange):
@@ -281,9 +297,7 @@ class EnvironmentSpace(StrictModel):
     @field_validator("intensity")
     @classmethod
     def _intensity(cls, v: Range) -> Range:
-        if v.min < 0.0:
-            raise ValueError("intensity must be >= 0")
-        return v
+        return _scale_range(v, "intensity")
 
 
 # -- prims and lights ---------------------------------------------------------------------------
@@ -313,9 +327,7 @@ class LightVariation(StrictModel):
     @field_validator("intensity_scale")
     @classmethod
     def _scale(cls, v: Range) -> Range:
-        if v.min < 0.0:
-            raise ValueError("intensity_scale must be >= 0")
-        return v
+        return _scale_range(v, "intensity_scale")
 
     @field_validator("temperature_k")
     @classmethod
@@ -351,10 +363,10 @@ class PruningSpec(StrictModel):
     is null is off. The preview is ``preview_size`` pixels wide at ``preview_spp``."""
 
     max_attempts: int = Field(16, ge=1, le=MAX_ATTEMPTS, description="samples tried per item before failing")
-    min_distance_m: float | None = Field(0.1, ge=0.0, description="closest geometry to the camera")
+    min_distance_m: float | None = Field(0.1, ge=0.0, le=MAX_DISTANCE_M, description="closest geometry to the camera")
     probe_rays: int = Field(64, ge=8, le=4096, description="rays cast around the camera")
     hotspot_radius_m: float | None = Field(
-        0.25, gt=0.0, description="the first hit towards the hotspot must lie this close to it")
+        0.25, gt=0.0, le=MAX_DISTANCE_M, description="the first hit towards the hotspot must lie this close to it")
     max_flat_fraction: float | None = Field(
         0.85, gt=0.0, le=1.0, description="largest share of the view one plane may cover")
     min_mean_luminance: float | None = Field(0.002, ge=0.0, description="darker previews are rejected")
@@ -400,6 +412,14 @@ class PerturbationSpace(StrictModel):
     lights: dict[PrimPath, LightVariation] = Field(default_factory=dict)
     pruning: PruningSpec = PruningSpec()
     seed: int = Field(0, ge=0)
+
+    @field_validator("scene")
+    @classmethod
+    def _scene_kind(cls, v: str) -> str:
+        if v not in get_args(BuiltinScene) and Path(v).suffix.lower() not in USD_SUFFIXES:
+            raise ValueError(f"{v!r} is neither a built-in scene ({', '.join(get_args(BuiltinScene))}) nor a USD file "
+                             f"({'/'.join(USD_SUFFIXES)}); give one of those")
+        return v
 
     @field_validator("up")
     @classmethod

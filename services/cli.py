@@ -16,7 +16,7 @@ from rich.text import Text
 from typer.core import TyperGroup
 
 from pipeline.core.threads import configure_openmp
-from services.console import err, load_run_config, print_table, say, show_progress
+from services.console import err, load_run_config, print_table, say, scene_problems, show_progress
 from services.console import fail as _fail
 from services.console import load_spec as _load
 
@@ -25,18 +25,26 @@ configure_openmp()  # before any command imports torch: OpenMP threads sleep whe
 
 class _Commands(TyperGroup):
     """Server, network and auth failures of any command end in one line and exit 5
-    (``services.errors``); ``mcdp --debug`` shows the traceback instead."""
+    (``services.errors``); bad input and unwritable targets that a command did not report
+    itself end in one line and exit 2 (``pipeline.core.errors``); ``mcdp --debug`` shows the
+    traceback instead."""
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except Exception as exc:
+            from pipeline.core.errors import input_error_line
             from services.errors import EXIT_SERVER, describe
 
-            line = None if (ctx.obj or {}).get("debug") else describe(exc)
+            if (ctx.obj or {}).get("debug"):
+                raise
+            line = describe(exc)
+            if line is not None:
+                _fail(line, EXIT_SERVER)
+            line = input_error_line(exc)
             if line is None:
                 raise
-            _fail(line, EXIT_SERVER)
+            _fail(line)
 
 
 app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train and evaluate denoisers.",
@@ -45,7 +53,8 @@ app = typer.Typer(help="mc-denoise-pipeline: make denoiser training data, train 
 
 @app.callback()
 def _options(ctx: typer.Context,
-             debug: bool = typer.Option(False, "--debug", help="show tracebacks of server and network errors")) -> None:
+             debug: bool = typer.Option(False, "--debug", help="show tracebacks of server, network and input "
+                                        "errors")) -> None:
     ctx.obj = {"debug": debug}
 
 
@@ -57,16 +66,19 @@ def validate(file: Path = typer.Argument(..., help="perturbation space or run co
                                                    "implies --served)"),
              deep: bool = typer.Option(False, "--deep", help="also open each space's scene: slots, prims and "
                                        "lights exist, hotspots and camera boxes lie near its bounds")) -> None:
-    """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not. A run
+    """Validate a spec; exit 0 when valid, 2 with the field and what is allowed when not. Each
+    space's scene must be a built-in scene or a USD file here, inside its scene root. A run
     config's method patterns are matched against the registered methods and every path it names
     is checked, saying where relative paths resolve (no model or scene is loaded)."""
     model = _load(file)
     if served or scene_root:
-        from services.scene_roots import scene_problems
+        from services.scene_roots import scene_problems as served_problems
 
-        problems = scene_problems(model, scene_root)
-        if problems:
-            _fail("\n".join(f"{file}: {p}" for p in problems))
+        problems = served_problems(model, scene_root)
+    else:  # the scenes are read here: each must exist, be a scene file and lie inside its root
+        problems = scene_problems(model)
+    if problems:
+        _fail("\n".join(f"{file}: {p}" for p in problems))
     from schemas.run import RunConfig
 
     if isinstance(model, RunConfig):  # methods, paths and held-out scenes, before any work

@@ -44,13 +44,39 @@ def load_spec(path: Path) -> BaseModel:
         fail(str(exc))
 
 
+def scene_problems(model: BaseModel) -> list[str]:
+    """``field: problem`` for each scene of a space (or of a run config's dataset spaces) that
+    cannot be read here: not a built-in scene, or a USD file that is missing, not a regular file
+    or outside its scene root (checked without opening it)."""
+    from pipeline.scenes.errors import SceneError
+    from pipeline.scenes.reference import check_scene_reference
+    from schemas.run import RunConfig
+    from schemas.spec import PerturbationSpace
+
+    spaces = [("", model)] if isinstance(model, PerturbationSpace) else []
+    if isinstance(model, RunConfig):
+        spaces = [(f"dataset.spaces.{n}.space: ", e.space) for n, e in enumerate(model.dataset.spaces)
+                  if isinstance(e.space, PerturbationSpace)]
+    problems = []
+    for field, space in spaces:
+        try:
+            check_scene_reference(space.scene, space.scene_root)
+        except SceneError as exc:
+            problems.append(f"{field}scene: {exc}")
+    return problems
+
+
 def load_run_config(path: Path, command: str):
-    """Load ``path`` as a run config (``kind: run_config``); exit 2 otherwise."""
+    """Load ``path`` as a run config (``kind: run_config``) whose scenes can be read here; exit 2
+    otherwise."""
     from schemas.run import RunConfig
 
     cfg = load_spec(path)
     if not isinstance(cfg, RunConfig):
         fail(f"{path}: kind: `{command}` needs a run_config (got {cfg.kind})")
+    problems = scene_problems(cfg)
+    if problems:
+        fail("\n".join(f"{path}: {p}" for p in problems))
     return cfg
 
 
@@ -98,10 +124,15 @@ class PlainProgress:
 @contextmanager
 def show_progress(local_prefect: bool = False) -> Iterator[None]:
     """Progress events (``pipeline.core.progress``) on stderr while the block runs: rich bars on
-    a terminal, ``PlainProgress`` lines otherwise. ``local_prefect``: first say that the local
-    Prefect server is starting (unless ``PREFECT_API_URL`` points at one), which takes a while."""
+    a terminal, ``PlainProgress`` lines otherwise. ``local_prefect``: Prefect's console records of
+    input errors are left out (the command reports them in one line), and it first says that the
+    local Prefect server is starting (unless ``PREFECT_API_URL`` points at one), which takes a while."""
     from pipeline.core import progress
 
+    if local_prefect:
+        from services.errors import hide_reported_errors
+
+        hide_reported_errors()  # the command prints them in one line
     if local_prefect and not os.environ.get("PREFECT_API_URL"):
         say("starting", "cyan", "the local Prefect server (SQLite under WORK_DIR/.prefect; up to a minute)...")
     if not err.is_terminal:

@@ -1,8 +1,15 @@
 """Server, network and auth failures as one line: what failed, the URL and the fix. Commands
-exit with ``EXIT_SERVER`` for them; `mcdp --debug ...` shows the traceback instead."""
+exit with ``EXIT_SERVER`` for them; `mcdp --debug ...` shows the traceback instead. And
+``hide_reported_errors``: Prefect's console records of a failure that the command reports in one
+line itself (``pipeline.core.errors``) are left out."""
 from __future__ import annotations
 
+import logging
+import re
+
 import httpx
+
+from pipeline.core.errors import input_error_line, input_error_types
 
 #: Exit code of a command that could not talk to the Prefect server (0-4 are run states and
 #: invalid input).
@@ -64,3 +71,27 @@ def describe(exc: BaseException) -> str | None:
         return f"cannot reach the Prefect server at {url} ({reason}): start it (`prefect server start`, or " \
                "`docker compose up -d` in docker/) or point PREFECT_API_URL at it"
     return None
+
+
+def _subclasses(kind: type) -> list[type]:
+    return [kind, *(c for sub in kind.__subclasses__() for c in _subclasses(sub))]
+
+
+class HideReportedErrors(logging.Filter):
+    """Drops records whose exception is an input error, and Prefect's state lines naming one
+    ("... encountered an exception SceneError: ..."): the command prints that error in one line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and record.exc_info[1] is not None:
+            return input_error_line(record.exc_info[1]) is None
+        names = {c.__name__ for kind in (*input_error_types(), PermissionError) for c in _subclasses(kind)}
+        found = re.search(r"exception:? (\w+)[(:]", record.getMessage())
+        return found is None or found.group(1) not in names
+
+
+def hide_reported_errors() -> None:
+    """Add ``HideReportedErrors`` to the root logger's handlers (Prefect's console handler once
+    Prefect is imported); idempotent."""
+    for handler in logging.getLogger().handlers:
+        if not any(isinstance(f, HideReportedErrors) for f in handler.filters):
+            handler.addFilter(HideReportedErrors())

@@ -1,13 +1,14 @@
 """`python -m pipeline.dataset CONFIG [STORE]`: render a run config's dataset serially, without
-Prefect (a worker-less fallback and what the crash tests kill)."""
+Prefect (a worker-less fallback and what the crash tests kill). Bad input (config, store, scene)
+and unwritable targets exit 2 with one line."""
 from __future__ import annotations
 
 import sys
 
+from pipeline.core.errors import input_error_line
 from pipeline.dataset import build_dataset
 from pipeline.paths import RunPaths
-from pipeline.store import StoreError
-from schemas.io import SpecError, load
+from schemas.io import load
 from schemas.run import RunConfig
 
 
@@ -18,8 +19,11 @@ def main(argv: list[str]) -> int:
     try:
         cfg = load(argv[0], RunConfig)
         print(build_dataset(argv[1] if len(argv) > 1 else RunPaths.of(cfg).store, cfg.dataset))
-    except (SpecError, StoreError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except Exception as exc:
+        line = input_error_line(exc)
+        if line is None:
+            raise
+        print(f"error: {line}", file=sys.stderr)
         return 2
     return 0
 

@@ -76,6 +76,17 @@ def plan_items(cfg: DatasetConfig) -> list[PlannedItem]:
     return items
 
 
+def planned_splits(store_attrs: dict) -> dict[int, Split]:
+    """Item index -> split of every item the spaces recorded in a store's attributes plan
+    (numbered as ``plan_items`` numbers them; empty when none are recorded)."""
+    out: dict[int, Split] = {}
+    for record in store_attrs.get("spaces", []):
+        for split in SPLITS:
+            for _ in range(int(record.get(f"{split}_count", 0))):
+                out[len(out)] = split
+    return out
+
+
 def planned_count(store_attrs: dict) -> int:
     """How many items the spaces recorded in a store's attributes plan (0 when none)."""
-    return sum(int(s.get(f"{split}_count", 0)) for s in store_attrs.get("spaces", []) for split in SPLITS)
+    return len(planned_splits(store_attrs))

@@ -10,6 +10,7 @@ from prefect import flow, task
 
 from pipeline.catalog import newest_complete_dataset
 from pipeline.core import progress
+from pipeline.dataset.plan import planned_splits
 from pipeline.flows.patches import extract_patches
 from pipeline.flows.scaling import gpu_slot
 from pipeline.paths import RunPaths
@@ -34,9 +35,12 @@ def train_task(patch_store: str, cfg: TrainingConfig, out_dir: str, validation_s
 
 
 def validation_store(store_path: str) -> str | None:
-    """``store_path`` when it holds complete validation items (early stopping, ``best.pt``), else
-    None with a warning: the run then keeps its last model."""
-    if os.path.exists(store_path) and DatasetStore(store_path).complete_items("validation"):
+    """``store_path`` when its spaces plan validation items (early stopping, ``best.pt``; a
+    damaged one then stops the training, naming it) or it holds complete ones, else None with a
+    warning: the run then keeps its last model."""
+    store = DatasetStore(store_path) if os.path.exists(store_path) else None
+    if store is not None and ("validation" in planned_splits(store.attrs).values()
+                              or store.complete_items("validation")):
         return store_path
     log.warning("%s has no complete validation items: training without validation (no best.pt, no early "
                 "stopping); give the dataset a validation_count", store_path)

@@ -25,6 +25,7 @@ import zarr
 
 from pipeline.core import seeds
 from pipeline.core.atomic import atomic_path
+from pipeline.dataset.sound import sound_items
 from pipeline.patches.augment import AugmentationStats, augment
 from pipeline.patches.importance import importance_map, window_means
 from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
@@ -169,17 +170,20 @@ def extract_patches(items: Iterable[Item], cfg: PatchConfig, out_path: str, sour
 
 def store_source(store: DatasetStore) -> dict:
     """What a patch store of ``store``'s training items depends on: the store's render
-    fingerprint, its spaces' fingerprints and the training items it holds."""
+    fingerprint, its spaces' fingerprints and its training items (every planned one: a missing
+    or damaged one is a StoreError naming it, never skipped)."""
     return {"render_fingerprint": store.attrs.get("fingerprint"),
             "spaces": [s.get("fingerprint") for s in store.attrs.get("spaces", [])],
-            "items": store.complete_items("train")}
+            "items": sound_items(store, "train")}
 
 
 def extract_store(store: DatasetStore, cfg: PatchConfig, out_path: str,
                   on_item: Callable[[int, int], None] | None = None) -> dict:
     """The patch store of ``store``'s training items at ``out_path``: reused as it is when it was
     extracted from the same items with the same settings (stats get ``reused: True``), else
-    written afresh (``on_item(done, total)`` after each item)."""
+    written afresh (``on_item(done, total)`` after each item). Every item is verified: a
+    planned training item that is missing or fails its attributes or checksums is a StoreError
+    naming it, and nothing is written."""
     source = store_source(store)
     try:
         attrs = dict(zarr.open_group(out_path, mode="r").attrs)

@@ -1,9 +1,20 @@
-"""Scenes: built-in USD scenes, USD -> Mitsuba conversion and in-place perturbation."""
-from pipeline.scenes.apply import apply_perturbation
-from pipeline.scenes.converted import ConvertedScene
-from pipeline.scenes.errors import SceneError
-from pipeline.scenes.loading import load_scene, load_space_scene
-from pipeline.scenes.mitsuba import build_scene, pin_scene, release_scene, scene_info, scene_slots
+"""Scenes: built-in USD scenes, USD -> Mitsuba conversion and in-place perturbation.
 
-__all__ = ["ConvertedScene", "SceneError", "apply_perturbation", "build_scene", "load_scene", "load_space_scene",
-           "pin_scene", "release_scene", "scene_info", "scene_slots"]
+The names below load their modules (usd-core, Mitsuba) on first use, so that importing a light
+submodule (``errors``, ``reference``: what `mcdp validate` needs) stays fast."""
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {"apply_perturbation": "apply", "ConvertedScene": "converted", "SceneError": "errors",
+            "load_scene": "loading", "load_space_scene": "loading", "build_scene": "mitsuba", "pin_scene": "mitsuba",
+            "release_scene": "mitsuba", "scene_info": "mitsuba", "scene_slots": "mitsuba"}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = sorted(_EXPORTS)

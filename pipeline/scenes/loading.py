@@ -11,22 +11,16 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
-from pipeline.scenes.assets import check_inside
 from pipeline.scenes.converted import ConvertedScene, EnvironmentData
-from pipeline.scenes.errors import SceneError
 from pipeline.scenes.library import BUILTIN_SCENES, builtin_scene_path
+from pipeline.scenes.reference import scene_location
 from pipeline.scenes.usd import convert_stage
 from pipeline.scenes.usd_stage import open_stage
-from schemas.spec import USD_SUFFIXES, PerturbationSpace, StageOptions
+from schemas.spec import PerturbationSpace, StageOptions
 
 #: Radiance of the default sky (uniform, linear RGB) added to stages without lights.
 DEFAULT_SKY = (1.0, 1.0, 1.0)
 DEFAULT_SKY_KEY = "default_sky"
-
-
-def _choices() -> str:
-    return (f"built-in scenes: {', '.join(sorted(BUILTIN_SCENES))}; otherwise pass a path to a "
-            f"{'/'.join(USD_SUFFIXES)} file")
 
 
 def with_default_sky(conv: ConvertedScene) -> ConvertedScene:
@@ -46,20 +40,13 @@ def with_default_sky(conv: ConvertedScene) -> ConvertedScene:
 
 def scene_file(ref: str, root: str | Path | None = None) -> tuple[Path, Path]:
     """(USD file, scene root) of a scene reference: a built-in name (its cache directory is the
-    root) or a path (relative: to ``root`` when given); the root defaults to the file's folder.
-    SceneError for an unknown name, a missing file or a file outside the root."""
+    root) or a path (``reference.scene_location``: relative to ``root`` when given; the root
+    defaults to the file's folder). SceneError for an unknown name, a missing file or a file
+    outside the root."""
     if ref in BUILTIN_SCENES:
         path = builtin_scene_path(ref)
         return path, path.parent
-    path = Path(ref).expanduser()
-    if root is not None:
-        path = Path(root).expanduser() / path
-        check_inside(path, Path(root).expanduser(), "scene")
-    if path.suffix.lower() not in USD_SUFFIXES:
-        raise SceneError(f"unknown scene {ref!r}; {_choices()}")
-    if not path.is_file():
-        raise SceneError(f"scene file {path} not found; {_choices()}")
-    return path, Path(root).expanduser() if root is not None else path.parent
+    return scene_location(ref, root)
 
 
 def load_scene(ref: str, root: str | Path | None = None,

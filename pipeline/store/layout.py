@@ -47,6 +47,10 @@ COMPLETE = "complete"
 #: ``verify_item`` reasons that are not faults: an item not (yet) written whole.
 ABSENT = "absent"
 INCOMPLETE = "incomplete (no status 'complete': its writer died or is still writing)"
+#: Faults no writer leaves: it writes the group's zarr.json, with ``index`` and ``fingerprint``,
+#: before anything else.
+NO_METADATA = "its zarr.json is missing (its arrays have no group metadata)"
+NO_ATTRIBUTES = "it has no attributes (not even the index and fingerprint its writer records first)"
 #: Measured on a 128x128 item (docs/dataset-format.md): lz4 without shuffle compresses the packed
 #: halves 1.84x (byte shuffle: 1.61x, and 15% more encode CPU); zstd-1 2.3x at twice the CPU.
 #: Then a CRC-32C of each encoded chunk, which zarr checks on every read (plain zarr too): a
@@ -188,9 +192,9 @@ class DatasetStore:
 
     def verify_item(self, index: int, deep: bool = True) -> str | None:
         """None when item ``index`` is complete and sound, else why not: ``ABSENT``,
-        ``INCOMPLETE`` or a fault (unreadable metadata, attributes of the wrong type, and with
-        ``deep`` an array missing or differing from its recorded shape and checksum; deep reads
-        every array)."""
+        ``INCOMPLETE`` or a fault (missing or unreadable metadata, no attributes at all,
+        attributes of the wrong type, and with ``deep`` an array missing or differing from its
+        recorded shape and checksum; deep reads every array)."""
         return self._check(index, deep)[2]
 
     def _check(self, index: int, deep: bool) -> tuple[dict | None, ItemAttrs | None, str | None]:
@@ -200,8 +204,12 @@ class DatasetStore:
         except MetadataError as exc:
             return None, None, f"metadata unreadable: {exc}"
         if attrs is None:
+            if self._loc.entries(_item_key(index)):
+                return None, None, NO_METADATA
             return None, None, ABSENT
         if attrs.get("status") != COMPLETE:
+            if not {"index", "fingerprint"} & set(attrs):
+                return attrs, None, NO_ATTRIBUTES
             return attrs, None, INCOMPLETE
         parsed, problem = check_attrs(attrs, index, self._fingerprint)
         if problem is None and deep:

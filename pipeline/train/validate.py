@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from pipeline.dataset.sound import sound_items
 from pipeline.store import DatasetStore, Item
 from pipeline.train.checkpoint import Denoiser
 from pipeline.train.loss import mape, relmse
@@ -22,12 +23,13 @@ METRICS = {"relmse": relmse, "mape": mape, "ssim": ssim}
 
 
 def validation_items(source: Validation) -> list[Item]:
-    """Items as given, or the complete 'validation' items of the dataset store at that path."""
+    """Items as given, or the 'validation' items of the dataset store at that path, each
+    verified (``sound_items``: a damaged or missing one is a StoreError naming it)."""
     if source is None:
         return []
     if isinstance(source, (str, os.PathLike)):
         store = DatasetStore(str(source))
-        indices = store.complete_items("validation")
+        indices = sound_items(store, "validation")
         if not indices:
             raise ValueError(f"dataset store {source} has no complete validation items")
         source = [store.read_item(i) for i in indices]

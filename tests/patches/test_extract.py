@@ -132,3 +132,39 @@ def test_a_store_s_patches_are_kept_when_nothing_changed(tiny_store, tmp_path):
     assert again["reused"] and again["count"] == first["count"]
     other = extract_store(store, cfg.model_copy(update={"per_item": 3}), str(tmp_path / "p.zarr"))
     assert "reused" not in other and other["count"] > first["count"]
+
+
+def _damage(item: str, kind: str) -> None:
+    """Damage the item group at ``item`` as a hard user would."""
+    import json
+    import shutil
+
+    meta = os.path.join(item, "zarr.json")
+    doc = json.loads(open(meta).read())
+    if kind == "attributes":
+        doc["attributes"] = {}
+    elif kind == "checksums":
+        del doc["attributes"]["checksums"]
+    elif kind == "zarr.json":
+        os.remove(meta)
+        return
+    else:
+        shutil.rmtree(os.path.join(item, "A"))
+        return
+    open(meta, "w").write(json.dumps(doc))
+
+
+@pytest.mark.parametrize("kind", ["attributes", "checksums", "zarr.json", "array"])
+def test_a_damaged_training_item_stops_extraction_naming_it(tiny_store, tmp_path, kind):
+    import shutil
+
+    from pipeline.patches.extract import extract_store
+    from pipeline.store import DatasetStore, StoreError
+
+    copy = str(tmp_path / "d.zarr")
+    shutil.copytree(tiny_store, copy)
+    _damage(os.path.join(copy, "items", "000001"), kind)
+    with pytest.raises(StoreError, match=r"item 1\b.*re-run of the dataset") as caught:
+        extract_store(DatasetStore(copy), PatchConfig(size=8, per_item=2), str(tmp_path / "p.zarr"))
+    assert "\n" not in str(caught.value)
+    assert not os.path.exists(tmp_path / "p.zarr") and os.listdir(tmp_path) == ["d.zarr"]

@@ -85,6 +85,9 @@ def test_broken_metadata_marks_items_bad_and_a_rerun_repairs_the_store(tiny_run_
     item1["attributes"]["nonfinite"] = "lots"
     (store / "items" / "000001" / "zarr.json").write_text(json.dumps(item1))
     shutil.rmtree(store / "items" / "000002" / "reference")
+    item3 = json.loads((store / "items" / "000003" / "zarr.json").read_text())
+    (store / "items" / "000003" / "zarr.json").write_text(json.dumps({**item3, "attributes": {}}))
+    (store / "items" / "000004" / "zarr.json").unlink()
     (store / "items" / "stray").mkdir()
     (store / "items" / "stray" / "zarr.json").write_text(json.dumps({"zarr_format": 3, "node_type": "group"}))
     (store / "items" / "zarr.json").unlink()
@@ -92,9 +95,10 @@ def test_broken_metadata_marks_items_bad_and_a_rerun_repairs_the_store(tiny_run_
     res = runner.invoke(app, ["inspect", "--items", "--verify", str(store)])
     assert res.exit_code == 1, res.output
     out = json.loads(res.stdout.strip().splitlines()[-1])
-    assert sorted(out["bad"]) == ["0", "1", "2"] and out["complete"] == 3  # 2's metadata is sound, its data not
+    assert sorted(out["bad"]) == ["0", "1", "2", "3", "4"] and out["complete"] == 1  # 2's metadata is sound
     assert "items/zarr.json is missing" in res.output and "ignored: stray" in res.output
     assert "attribute nonfinite" in out["bad"]["1"] and "reference is missing" in out["bad"]["2"]
+    assert "no attributes" in out["bad"]["3"] and "zarr.json is missing" in out["bad"]["4"]
     res = runner.invoke(app, ["export", str(store), "--item", "2", "--out", str(tmp_path / "exr")])
     assert res.exit_code == 2 and "item 2 of" in res.output and "re-renders it" in res.output, res.output
     assert not (tmp_path / "exr").exists()

@@ -15,8 +15,9 @@ def test_items_become_visible_only_when_complete(tmp_path):
     rng = np.random.default_rng(0)
     store = DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "f"})
     halves = _halves(rng)
-    # a dead writer's leftover: the group exists, arrays partly written, no status
-    g = zarr.open_group(store.path, path="items/000002", mode="w")
+    # a dead writer's leftover: the group exists with what write_item records first, arrays partly written,
+    # no status
+    g = zarr.open_group(store.path, path="items/000002", mode="w", attributes={"index": 2, "fingerprint": "f"})
     g.create_array("A", data=pack_half(halves["A"]))
     store.write_item(1, halves, rng.random((8, 6, 3), dtype=np.float32), {"ladder": [1, 2, 4], "split": "train"})
     assert store.item_indices() == [1, 2]
