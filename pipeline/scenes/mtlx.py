@@ -11,10 +11,13 @@ colour space. Converting the networks to a BSDF is ``usd_material``'s job."""
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
 
 from pxr import Gf, Sdf, Usd, UsdShade
+
+from pipeline.scenes.errors import SceneError
 
 ROOT = "/MaterialX/Materials"
 _SDF_TYPES = {
@@ -114,14 +117,21 @@ class _Writer:
         return self.node(node, prefix), output_name
 
 
-def mtlx_layer(path: str) -> Sdf.Layer:
-    """An anonymous USD layer holding the materials of the MaterialX document at ``path``;
-    MaterialXError when the document cannot be read."""
+def mtlx_layer(path: str, read_include: Callable | None = None) -> Sdf.Layer:
+    """An anonymous USD layer holding the materials of the MaterialX document at ``path``, its
+    includes read by ``read_include`` (a MaterialX ``readXIncludeFunction``; default:
+    MaterialX's own); MaterialXError when the document cannot be read (a SceneError the hook
+    raises passes through)."""
     import MaterialX as mx
 
     doc = mx.createDocument()
+    options = mx.XmlReadOptions()
+    if read_include is not None:
+        options.readXIncludeFunction = read_include
     try:
-        mx.readFromXmlFile(doc, path)
+        mx.readFromXmlFile(doc, path, mx.FileSearchPath(), options)
+    except SceneError:
+        raise
     except Exception as exc:  # MaterialX raises its own ExceptionParseError / ExceptionFileMissing
         raise MaterialXError(f"{path}: not a readable MaterialX document ({exc})") from None
     doc.setDataLibrary(_standard_library())

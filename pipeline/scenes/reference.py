@@ -22,8 +22,8 @@ def choices() -> str:
 def outside_root(what: str, path: str | Path, root: Path) -> SceneError:
     """The one error for any path outside the scene root, whether or not it exists: it names the
     path as written (never where a symlink points)."""
-    return SceneError(f"{what} {path} is outside the scene root {root.resolve()}; only files under the root are "
-                      "read (set scene_root to a folder that holds them all)")
+    return SceneError(f"{what} {path} is outside the scene root {root.resolve()} (or links out of it); only files "
+                      "under the root are read (set scene_root to a folder that holds them all)")
 
 
 def is_inside(path: str | Path, root: Path) -> bool:

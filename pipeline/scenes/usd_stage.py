@@ -1,5 +1,6 @@
-"""Opening a USD stage: root confinement, MaterialX documents (converted to in-memory layers
-that the referencing layers are pointed at, in memory only), variant selections (authored in the
+"""Opening a USD stage: root confinement before anything is opened (``assets``), MaterialX
+documents (converted to in-memory layers that the referencing layers are pointed at, in memory
+only; their includes and texture files confined too), variant selections (authored in the
 session layer; the files are never modified), missing layers, and the time code that time
 samples are read at."""
 from __future__ import annotations
@@ -10,15 +11,22 @@ from pathlib import Path
 
 from pxr import Sdf, Usd, UsdUtils
 
-from pipeline.scenes.assets import LayerTree, check_missing, check_stage_assets, walk_layer_tree
+from pipeline.scenes.assets import (
+    LayerTree,
+    check_inside,
+    check_missing,
+    mtlx_includes_inside,
+    pxr_message,
+    walk_layer_tree,
+)
 from pipeline.scenes.errors import SceneError
 from pipeline.scenes.mtlx import MaterialXError, mtlx_layer
 from schemas.spec import StageOptions
 
-#: Converted MaterialX documents by (path, mtime): the layer (empty when unreadable) and why
-#: it is unreadable (None when it was read). Kept for the process so that every layer pointed
-#: at one always finds it.
-_MTLX_LAYERS: dict[tuple[str, float], tuple[Sdf.Layer, str | None]] = {}
+#: Converted MaterialX documents by (path, mtime, scene root): the layer (empty when unreadable)
+#: and why it is unreadable (None when it was read). Kept for the process so that every layer
+#: pointed at one always finds it.
+_MTLX_LAYERS: dict[tuple[str, float, str], tuple[Sdf.Layer, str | None]] = {}
 
 
 @dataclass
@@ -61,23 +69,30 @@ def select_variants(stage: Usd.Stage, variants: dict[str, dict[str, str]]) -> No
                 sets.GetVariantSet(name).SetVariantSelection(choice)
 
 
-def _mtlx(path: str) -> tuple[Sdf.Layer, str | None]:
-    key = (path, os.path.getmtime(path))
+def _mtlx(path: str, root: Path) -> tuple[Sdf.Layer, str | None]:
+    """The converted document at ``path``: its includes read only inside ``root`` (SceneError
+    otherwise), its texture files checked inside ``root``."""
+    key = (path, os.path.getmtime(path), str(root.resolve()))
     if key not in _MTLX_LAYERS:
         try:
-            _MTLX_LAYERS[key] = (mtlx_layer(path), None)
+            layer, reason = mtlx_layer(path, mtlx_includes_inside(root)), None
         except MaterialXError as exc:
-            _MTLX_LAYERS[key] = (Sdf.Layer.CreateAnonymous(f"{Path(path).name}.unreadable.usda"), str(exc))
+            layer, reason = Sdf.Layer.CreateAnonymous(f"{Path(path).name}.unreadable.usda"), str(exc)
+        textures: list[str] = []
+        UsdUtils.ModifyAssetPaths(layer, lambda asset: textures.append(asset) or asset)
+        for texture in textures:
+            check_inside(texture, root, f"texture of MaterialX document {path}:")
+        _MTLX_LAYERS[key] = (layer, reason)
     return _MTLX_LAYERS[key]
 
 
-def _point_at_mtlx_layers(tree: LayerTree) -> dict[str, str]:
+def _point_at_mtlx_layers(tree: LayerTree, root: Path) -> dict[str, str]:
     """Point every reference to a MaterialX document at its converted layer (edits of the
     referencing layers in memory, never saved). Returns unreadable layer id -> reason."""
     unreadable: dict[str, str] = {}
     by_referrer: dict[str, dict[str, str]] = {}
     for dep in tree.mtlx:
-        layer, reason = _mtlx(dep.path)
+        layer, reason = _mtlx(dep.path, root)
         by_referrer.setdefault(dep.referrer, {})[dep.asset] = layer.identifier
         if reason is not None:
             unreadable[layer.identifier] = f"{reason} (referenced from {dep.referrer})"
@@ -90,24 +105,22 @@ def _point_at_mtlx_layers(tree: LayerTree) -> dict[str, str]:
 
 def open_stage(path: Path, root: Path, options: StageOptions | None = None) -> OpenedStage:
     """Open a USD file (.usd/.usda/.usdc/.usdz) with every payload loaded and ``options``'
-    variant selections applied; SceneError for a layer or asset outside ``root`` (checked
-    before the stage is opened, and again after composition) and for a missing layer the
-    composed stage needs."""
+    variant selections applied; SceneError for a layer or asset outside ``root`` (decided before
+    any of it is opened: ``assets``) and for a missing layer the composed stage needs."""
     options = options or StageOptions()
     if not path.is_file():
         raise SceneError(f"scene file {path} does not exist")
     tree = walk_layer_tree(path, root)
-    unreadable = _point_at_mtlx_layers(tree)
+    unreadable = _point_at_mtlx_layers(tree, root)
     try:
         stage = Usd.Stage.Open(tree.layers[tree.root], Usd.Stage.LoadAll)
     except Exception as exc:  # pxr raises Tf.ErrorException with the parser's message
-        raise SceneError(f"cannot open USD stage {path}: {exc}") from exc
+        raise SceneError(f"cannot open USD stage {path}: {pxr_message(exc)}") from None
     if stage is None:
         raise SceneError(f"cannot open USD stage {path}")
     if options.variants:
         select_variants(stage, options.variants)
     check_missing(stage, tree)
-    check_stage_assets(stage, root, stage_time(stage, options.time_code))
     used = {layer.identifier for layer in stage.GetUsedLayers()}
     warnings = [f"MaterialX document skipped: {reason}; its materials fall back to displayColor or grey"
                 for identifier, reason in sorted(unreadable.items()) if identifier in used]

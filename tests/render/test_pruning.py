@@ -16,7 +16,7 @@ def space(camera, hotspot=(0.0, 1.0, 0.0), **fields) -> PerturbationSpace:
     """A space with one camera position (a point box) and one hotspot in the test room."""
     boxes = fields.pop("camera_boxes", None) or [{"min": list(camera), "max": list(camera)}]
     return PerturbationSpace.model_validate({
-        "scene": "room", "hotspots": [list(hotspot)], "camera_boxes": boxes,
+        "scene": "room.usda", "hotspots": [list(hotspot)], "camera_boxes": boxes,
         "fov_deg": {"min": 50.0, "max": 50.0}, "seed": 3, **fields})
 
 

@@ -68,8 +68,10 @@ def test_the_worker_refuses_invalid_configs_and_foreign_scenes_before_starting(t
 def test_validate_served_exits_2_listing_the_allowed_roots(tmp_path):
     spec = tmp_path / "space.json"
     spec.write_text(_space(tmp_path, scene=str(tmp_path / "elsewhere" / "room.usda")).model_dump_json())
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "room.usda").write_text("#usda 1.0\n")
     local = subprocess.run([MCDP, "validate", str(spec)], capture_output=True, text=True, cwd=REPO)
-    assert local.returncode == 0, local.stderr  # local runs keep any path
+    assert local.returncode == 0, local.stderr  # local runs keep any path that holds a scene
     res = subprocess.run([MCDP, "validate", str(spec), "--scene-root", str(tmp_path / "scenes")],
                          capture_output=True, text=True, cwd=REPO)
     assert res.returncode == 2
