@@ -2,9 +2,10 @@
 model) whose weights and normalisation statistics start the run.
 
 The network is the checkpoint's: its architecture fields (``schemas.run.ARCHITECTURE_FIELDS``)
-are taken from it, and any such field the run config sets explicitly must agree (a ValueError
-names each one that does not). Steps, learning rate, loss and the rest are the run's own. The
-normalisers are not refitted: the features keep the statistics the weights were trained with.
+are taken from it, and any such field the run config sets explicitly must agree (a
+CheckpointError, a ValueError, names each one that does not). Steps, learning rate, loss and
+the rest are the run's own. The normalisers are not refitted: the features keep the statistics
+the weights were trained with.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 
 import torch
 
-from pipeline.train.checkpoint import read_checkpoint
+from pipeline.train.checkpoint import CheckpointError, read_checkpoint
 from pipeline.train.shipped import find_checkpoint
 from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig
 
@@ -34,15 +35,15 @@ def warm_start(cfg: TrainingConfig) -> WarmStart:
     try:
         ckpt = read_checkpoint(find_checkpoint(cfg.init_from))
     except (OSError, ValueError) as exc:
-        raise ValueError(f"training.init_from: {exc}") from None
+        raise CheckpointError(f"training.init_from: {exc}") from None
     saved = TrainingConfig.model_validate(ckpt["config"])
     clash = {f: (getattr(cfg, f), getattr(saved, f)) for f in ARCHITECTURE_FIELDS
              if f in cfg.model_fields_set and getattr(cfg, f) != getattr(saved, f)}
     if clash:
         detail = ", ".join(f"training.{f}: {mine!r} (the checkpoint's: {theirs!r})"
                            for f, (mine, theirs) in clash.items())
-        raise ValueError(f"training.init_from {cfg.init_from}: a fine-tuned network keeps its architecture; {detail}; "
-                         "remove these fields or set them as the checkpoint has them")
+        raise CheckpointError(f"training.init_from {cfg.init_from}: a fine-tuned network keeps its architecture; "
+                              f"{detail}; remove these fields or set them as the checkpoint has them")
     resolved = cfg.model_copy(update={f: getattr(saved, f) for f in ARCHITECTURE_FIELDS})
     source = {"path": cfg.init_from, "steps": int(ckpt["steps"]),
               **{k: ckpt["extra"][k] for k in ("data", "validation") if k in ckpt.get("extra", {})}}

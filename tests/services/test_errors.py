@@ -55,3 +55,26 @@ def test_an_unreachable_server_is_one_line_and_exit_5_and_debug_shows_the_traceb
     assert len(lines) == 1 and lines[0].startswith("error: cannot reach the Prefect server at http://127.0.0.1:")
     res = subprocess.run([MCDP, "--debug", "status", RUN], env=env, capture_output=True, text=True, timeout=120)
     assert res.returncode not in (0, EXIT_SERVER) and "Traceback" in res.stderr + res.stdout
+
+
+def test_prefect_records_of_errors_the_command_reports_are_hidden():
+    import logging
+
+    from pipeline.render.pruning import PruningError
+    from pipeline.scenes.errors import SceneError
+    from pipeline.store import StoreError
+    from services.errors import HideReportedErrors
+
+    hide = HideReportedErrors()
+
+    def record(message: str, exc: BaseException | None = None) -> logging.LogRecord:
+        info = (type(exc), exc, None) if exc is not None else None
+        return logging.LogRecord("prefect.task_runs", logging.ERROR, __file__, 1, message, (), info)
+
+    assert not hide.filter(record("Task run failed with exception: SceneError('x')", SceneError("x")))
+    assert not hide.filter(record(f"Finished in state Failed('Task run encountered an exception {PruningError.__name__}: "
+                                  "x')"))
+    assert not hide.filter(record("Encountered exception during execution: StoreError('busy')", StoreError("busy")))
+    assert hide.filter(record("Task run failed with exception: KeyError('k')", KeyError("k")))
+    assert hide.filter(record("Finished in state Failed('Task run encountered an exception KeyError: k')"))
+    assert hide.filter(record("Finished in state Completed()"))
