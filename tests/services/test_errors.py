@@ -72,8 +72,8 @@ def test_prefect_records_of_errors_the_command_reports_are_hidden():
         return logging.LogRecord("prefect.task_runs", logging.ERROR, __file__, 1, message, (), info)
 
     assert not hide.filter(record("Task run failed with exception: SceneError('x')", SceneError("x")))
-    assert not hide.filter(record(f"Finished in state Failed('Task run encountered an exception {PruningError.__name__}: "
-                                  "x')"))
+    pruning = PruningError.__name__  # a SceneError subclass
+    assert not hide.filter(record(f"Finished in state Failed('Task run encountered an exception {pruning}: x')"))
     assert not hide.filter(record("Encountered exception during execution: StoreError('busy')", StoreError("busy")))
     assert hide.filter(record("Task run failed with exception: KeyError('k')", KeyError("k")))
     assert hide.filter(record("Finished in state Failed('Task run encountered an exception KeyError: k')"))
