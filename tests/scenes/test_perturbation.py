@@ -128,7 +128,8 @@ def swatch():
 
 def family_sample(family: str):
     space = PerturbationSpace(scene="swatch.usda", hotspots=[[0, 0, 0]],
-                              camera_boxes=[{"min": [0, 0, 1], "max": [0, 0, 1]}], materials={"swatch": {"choices": [{"family": family}]}})
+                              camera_boxes=[{"min": [0, 0, 1], "max": [0, 0, 1]}],
+                              materials={"swatch": {"choices": [{"family": family}]}})
     return sample_perturbation(space, 0).materials["swatch"]
 
 
