@@ -99,7 +99,8 @@ async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightl
     for spec in DEPLOYMENTS.values():
         flow = spec.flow()
         takes_config = "config" in inspect.signature(flow.fn).parameters
-        params = {"config": defaults.model_dump(mode="json", exclude_unset=True)} if defaults is not None and takes_config else {}
+        served = defaults is not None and takes_config
+        params = {"config": defaults.model_dump(mode="json", exclude_unset=True)} if served else {}
         schedule = (Cron(crons[spec.schedule], timezone="UTC", active=defaults is not None, slug=spec.schedule)
                     if spec.schedule else None)
         out.append((spec, await flow.ato_deployment(
