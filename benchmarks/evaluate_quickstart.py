@@ -62,7 +62,7 @@ def main() -> None:
     t0 = time.perf_counter()
     try:
         _, json_path = prepare_and_evaluate(paths.store, model, evaluation, out, patch_store=paths.patches,
-                                            training=cfg.training, base_dir=Path(args.config).parent)
+                                            training=cfg.training)
     finally:
         progress.unsubscribe(listener)
     total = time.perf_counter() - t0

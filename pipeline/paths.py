@@ -1,10 +1,21 @@
-"""Where one run's outputs live: WORK_DIR/NAME/{dataset.zarr, patches.zarr, model/, report/}."""
+"""Where things are: the repository's own folders (shipped configs and models) and one run's
+outputs, WORK_DIR/NAME/{dataset.zarr, patches.zarr, model/, report/}.
+
+Input paths in a loaded config are absolute or repository-relative (``schemas.io.load``);
+``schemas.io.repo_path`` turns either into a path here.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
+from schemas.io import REPO
 from schemas.run import RunConfig
+
+#: The shipped run configs and the built-in scenes' perturbation spaces (``perturbations/``).
+CONFIGS_DIR = REPO / "configs"
+#: The shipped library models, each with its JSON card.
+MODELS_DIR = REPO / "models"
 
 
 @dataclass(frozen=True)

@@ -123,28 +123,46 @@ def parse(data: dict[str, Any], source: str, expect: type[BaseModel] | None = No
         raise SpecError(format_validation_error(exc, source)) from None
 
 
+#: The repository root. A path a config names inside it is kept relative to it (a shipped model or
+#: space is found in whichever checkout or image reads the config); ``repo_path`` reads it back.
+REPO = Path(__file__).resolve().parents[1]
+
+
 def _beside(config: str | Path, value: str) -> Path:
     """``value`` resolved against the directory of the file ``config`` (absolute values as they are)."""
     return Path(value) if Path(value).is_absolute() else Path(os.path.normpath(Path(config).parent / value))
 
 
+def _input(config: str | Path, value: str) -> str:
+    """An input file ``config`` names: beside it, then repository-relative when it lies in ``REPO``."""
+    path = Path(os.path.abspath(_beside(config, value)))
+    return path.relative_to(REPO).as_posix() if path.is_relative_to(REPO) else str(path)
+
+
+def repo_path(value: str | Path) -> Path:
+    """Where an input path of a loaded config is: absolute as it is, relative against ``REPO``
+    (``load`` leaves only repository files relative; a form or a test may name them so too)."""
+    path = Path(value).expanduser()
+    return path if path.is_absolute() else REPO / path
+
+
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
     """Load and validate a spec/config file. Relative paths in it resolve against the file's
-    directory: a run config's space paths, ``work_dir``, ``training.init_from``, evaluated model
-    paths and held-out spaces that exist there, a space's ``scene`` / ``scene_root``."""
+    directory: a run config's ``work_dir``; its input files (space paths, ``training.init_from``,
+    evaluated model paths, held-out spaces), kept repository-relative where they lie in the
+    repository (``repo_path`` reads them); a space's ``scene`` / ``scene_root``."""
     model = parse(load_document(path), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
     if isinstance(model, RunConfig):
         model.work_dir = str(_beside(path, model.work_dir))
         if model.training.init_from is not None:
-            model.training.init_from = str(_beside(path, model.training.init_from))
+            model.training.init_from = _input(path, model.training.init_from)
         ev = model.evaluation
         for spec in ev.models:
-            spec.path = str(_beside(path, spec.path))
-        if ev.held_out_spaces:  # a held-out space next to the config wins; otherwise it is looked up in configs/
-            ev.held_out_spaces = [str(_beside(path, s)) if _beside(path, s).is_file() else s
-                                  for s in ev.held_out_spaces]
+            spec.path = _input(path, spec.path)
+        if ev.held_out_spaces:
+            ev.held_out_spaces = [_input(path, s) for s in ev.held_out_spaces]
         for n, entry in enumerate(model.dataset.spaces):
             if isinstance(entry.space, PerturbationSpace):
                 entry.space = entry.space.anchored(Path(path).parent)

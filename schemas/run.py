@@ -227,10 +227,10 @@ class EvaluationConfig(StrictModel):
     flip: FlipConfig = FlipConfig()
     crop_size: int = Field(32, ge=8, description="side of the image crops in the report")
     held_out_spaces: list[str] | None = Field(
-        None, description="perturbation spaces (YAML/JSON; relative: to the config file, else to configs/) of "
-                          "scenes never trained on, evaluated beside the test items and used by the stability "
-                          "suite; None: perturbations/reading_room.yaml when shipped, else another built-in scene "
-                          "than the dataset's; []: none")
+        None, description="perturbation spaces (YAML/JSON; relative to the config file) of scenes never trained "
+                          "on, evaluated beside the test items and used by the stability suite; None: "
+                          "configs/perturbations/reading_room.yaml when shipped, else another built-in scene than "
+                          "the dataset's; []: none")
     held_out_count: int = Field(1, ge=1, le=64, description="items rendered per held-out space")
     stability: StabilityConfig = StabilityConfig()
     model_sweep: ModelSweepConfig = ModelSweepConfig()

@@ -14,10 +14,10 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
+from pipeline.paths import CONFIGS_DIR, MODELS_DIR, REPO
 from services.console import err, fail, load_run_config, say
 
-REPO = Path(__file__).resolve().parents[1]
-LIBRARY_CONFIG = REPO / "configs" / "library.yaml"
+LIBRARY_CONFIG = CONFIGS_DIR / "library.yaml"
 RETRAIN_COMMAND = "mcdp models retrain"
 
 
@@ -85,7 +85,7 @@ def register(app: typer.Typer) -> None:
         feature_set: list[str] = typer.Option(["full", "albedo_normal"], "--feature-set",
                                               help="feature set(s) to retrain (full, albedo_normal)"),
         config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the library dataset"),
-        out: Path = typer.Option(REPO / "models", "--out", help="where the checkpoints and cards go"),
+        out: Path = typer.Option(MODELS_DIR, "--out", help="where the checkpoints and cards go"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
     ) -> None:
         """Render the library dataset (resumes), extract its patches, train one model per feature

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import typer
 
+from pipeline.paths import CONFIGS_DIR, REPO
 from services.console import fail, load_run_config, say, show_progress
 
-REPO = Path(__file__).resolve().parents[1]
-LIBRARY_CONFIG = REPO / "configs" / "library.yaml"
+LIBRARY_CONFIG = CONFIGS_DIR / "library.yaml"
 #: The ablation's variants: name -> changes to the library training config (``patches``: to the
 #: patch settings). 'base' is the library model's own choice.
 ABLATION = {

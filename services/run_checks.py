@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from schemas.io import SpecError
+from schemas.io import SpecError, repo_path
 from schemas.run import RunConfig
 
 
@@ -29,32 +29,38 @@ def _methods(cfg: RunConfig, out: Findings) -> None:
         out.errors.append(f"evaluation.methods: {exc}")
 
 
-def _models(cfg: RunConfig, out: Findings) -> None:
-    for n, spec in enumerate(cfg.evaluation.models):
-        path = Path(spec.path)
-        where = "" if path.is_absolute() else f" (relative to the working directory, {Path.cwd()})"
-        if not path.is_file():
-            out.errors.append(f"evaluation.models.{n}.path: {spec.path!r} does not exist{where}")
+def _inputs(cfg: RunConfig) -> list[tuple[str, str]]:
+    """(field, path) of every input file the config names besides its dataset spaces."""
+    ev, init = cfg.evaluation, cfg.training.init_from
+    return ([("training.init_from", init)] if init is not None else []) + \
+        [(f"evaluation.models.{n}.path", spec.path) for n, spec in enumerate(ev.models)] + \
+        [(f"evaluation.held_out_spaces.{n}", path) for n, path in enumerate(ev.held_out_spaces or [])]
 
 
-def _held_out(cfg: RunConfig, config_path: Path, out: Findings) -> None:
-    from pipeline.evaluate.heldout_spaces import CONFIGS_DIR, DEFAULT_SPACE, held_out_spaces, resolve_path, seen_scenes
+def _paths(cfg: RunConfig, out: Findings) -> None:
+    for name, path in _inputs(cfg):
+        found = repo_path(path)
+        if not found.is_file():
+            out.errors.append(f"{name}: {path!r} not found at {found}")
+        elif not Path(path).is_absolute():
+            out.notes.append(f"{name}: {path!r} is in the repository ({found})")
 
-    base = config_path.parent.resolve()
+
+def _held_out(cfg: RunConfig, out: Findings) -> None:
+    from pipeline.evaluate.heldout_spaces import DEFAULT_SPACE, held_out_spaces, seen_scenes
+
     ev = cfg.evaluation
-    for n, path in enumerate(ev.held_out_spaces or []):
-        found, tried = resolve_path(path, base)
-        if found is not None:
-            out.notes.append(f"evaluation.held_out_spaces.{n}: {path!r} resolved against {found.parent}")
+    if not all(repo_path(path).is_file() for path in ev.held_out_spaces or []):
+        return  # a missing file is reported by _paths
     try:
-        spaces = held_out_spaces(ev, cfg.dataset, base)
+        spaces = held_out_spaces(ev, cfg.dataset)
     except SpecError as exc:
         out.errors.append(str(exc))
         return
     own = sorted({e.space.scene for e in cfg.dataset.spaces} - seen_scenes(cfg.dataset))
     if own:
         out.notes.append(f"held-out scenes (test items only in the dataset): {', '.join(own)}")
-    if ev.held_out_spaces is None and spaces and not (CONFIGS_DIR / DEFAULT_SPACE).is_file():
+    if ev.held_out_spaces is None and spaces and not DEFAULT_SPACE.is_file():
         out.notes.append(f"evaluation.held_out_spaces: {DEFAULT_SPACE} is not shipped; held out instead: "
                          f"{spaces[0].description}")
     elif spaces:
@@ -73,6 +79,6 @@ def check_run_config(cfg: RunConfig, config_path: Path) -> Findings:
         out.notes.append(f"dataset.spaces.{n}: scene {getattr(entry.space, 'scene', entry.space)}, "
                          f"{entry.train_count} train / {entry.validation_count} validation / {entry.test_count} test")
     _methods(cfg, out)
-    _models(cfg, out)
-    _held_out(cfg, config_path, out)
+    _paths(cfg, out)
+    _held_out(cfg, out)
     return out

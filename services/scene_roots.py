@@ -10,22 +10,17 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from schemas.io import SpecError, load
+from pipeline.paths import CONFIGS_DIR
+from schemas.io import SpecError, load, repo_path
 from schemas.run import RunConfig
 from schemas.spec import PerturbationSpace
-
-
-def _shipped() -> Path:
-    from pipeline.evaluate.heldout_spaces import CONFIGS_DIR
-
-    return CONFIGS_DIR
 
 
 def describe_roots(roots: Sequence[Path]) -> str:
     """What a server with scene roots ``roots`` allows, for error messages."""
     from pipeline.scenes.library import BUILTIN_SCENES
 
-    places = ", ".join(str(r) for r in [*roots, _shipped()])
+    places = ", ".join(str(r) for r in [*roots, CONFIGS_DIR])
     extra = "" if roots else " (the server has no --scene-root)"
     return f"built-in scenes ({', '.join(sorted(BUILTIN_SCENES))}) or files under {places}{extra}"
 
@@ -34,12 +29,12 @@ def _under(path: str | Path, roots: Sequence[Path], base: Path) -> bool:
     from pipeline.scenes.assets import file_of
 
     resolved = (base / file_of(Path(path).expanduser())).resolve()
-    return any(resolved.is_relative_to(r.resolve()) for r in [*roots, _shipped()])
+    return any(resolved.is_relative_to(r.resolve()) for r in [*roots, CONFIGS_DIR])
 
 
 def _spaces(model: BaseModel, base: Path) -> Iterator[tuple[str, PerturbationSpace | Path]]:
     """(field, space or the space file it names) of every perturbation space a spec names;
-    held-out space files resolve as the evaluation does (``base``, then the shipped configs/)."""
+    held-out space files resolve as the evaluation does (``schemas.io.repo_path``)."""
     if isinstance(model, PerturbationSpace):
         yield "", model
         return
@@ -48,11 +43,8 @@ def _spaces(model: BaseModel, base: Path) -> Iterator[tuple[str, PerturbationSpa
     for n, entry in enumerate(model.dataset.spaces):
         yield f"dataset.spaces.{n}.space", entry.space if isinstance(entry.space, PerturbationSpace) \
             else base / entry.space
-    from pipeline.evaluate.heldout_spaces import resolve_path
-
     for n, name in enumerate(model.evaluation.held_out_spaces or []):
-        found, _ = resolve_path(name, base)
-        yield f"evaluation.held_out_spaces.{n}", found or base / name
+        yield f"evaluation.held_out_spaces.{n}", repo_path(name)
 
 
 def _space_problems(space: PerturbationSpace, roots: Sequence[Path], base: Path) -> list[str]:

@@ -21,7 +21,7 @@ from pipeline.evaluate.run import Split
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
 from pipeline.train.device import resolve_device
-from pipeline.train.shipped import find_checkpoint
+from schemas.io import repo_path
 from schemas.report import MethodInfo, TrainingSummary
 from schemas.run import ModelSpec
 
@@ -53,7 +53,7 @@ def oidn_entries(threads: int = 0) -> list[Entry]:
 
 def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
     """The checkpoint at ``spec.path`` on ``device``, with its size and compute."""
-    denoiser = load_denoiser(find_checkpoint(spec.path), device)
+    denoiser = load_denoiser(str(repo_path(spec.path)), device)
     cost = model_cost(denoiser.cfg)
     extra = denoiser.extra
     training = TrainingSummary(steps_planned=extra.get("steps_planned"), steps_done=extra.get("steps"),

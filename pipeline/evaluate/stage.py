@@ -7,7 +7,6 @@ evaluate-model flow, or one after another here by ``prepare_and_evaluate``."""
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from pipeline.core import progress
 from pipeline.dataset import build_dataset
@@ -145,16 +144,14 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
 
 
 def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str, *,
-                         patch_store: str | None = None, training: TrainingConfig | None = None,
-                         base_dir: Path | None = None) -> tuple[str, str]:
+                         patch_store: str | None = None, training: TrainingConfig | None = None) -> tuple[str, str]:
     """What the evaluate-model flow does, one step after another in this process: render the
-    held-out items (beside the store, ``heldout.held_out_store_path``; spaces relative to
-    ``base_dir``), train the sweep's
+    held-out items (beside the store, ``heldout.held_out_store_path``), train the sweep's
     models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
     then ``evaluate_store``."""
     held_out = None
     store = DatasetStore(store_path)
-    spaces = held_out_spaces(cfg, store_dataset(store), base_dir)
+    spaces = held_out_spaces(cfg, store_dataset(store))
     if spaces:
         dataset = held_out_dataset(store, spaces, cfg.held_out_count)
         held_out = build_dataset(held_out_store_path(store_path, dataset), dataset)

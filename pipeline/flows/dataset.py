@@ -18,7 +18,7 @@ from pipeline.dataset import PlannedItem, build_dataset, open_store
 from pipeline.dataset import workers as render_workers
 from pipeline.flows.scaling import dask_address, gpu_placement, gpu_slot, is_cuda, task_runner
 from pipeline.paths import RunPaths
-from schemas.io import load
+from schemas.io import load, repo_path
 from schemas.run import DatasetConfig, RunConfig
 from schemas.spec import PerturbationSpace
 
@@ -34,9 +34,10 @@ def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu
 
 
 def _loaded(cfg: DatasetConfig) -> DatasetConfig:
-    """``cfg`` with every space given as a path (typed into a form) loaded where the flow runs."""
+    """``cfg`` with every space given as a path (typed into a form: absolute or
+    repository-relative) loaded where the flow runs."""
     spaces = [e if isinstance(e.space, PerturbationSpace)
-              else e.model_copy(update={"space": load(e.space, PerturbationSpace)}) for e in cfg.spaces]
+              else e.model_copy(update={"space": load(repo_path(e.space), PerturbationSpace)}) for e in cfg.spaces]
     return cfg.model_copy(update={"spaces": spaces})
 
 

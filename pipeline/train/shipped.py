@@ -3,14 +3,12 @@ the library dataset (configs/library.yaml), each a checkpoint with a JSON card b
 (training config, data fingerprint, steps, validation scores, the command that retrains it)."""
 from __future__ import annotations
 
-import logging
 from collections.abc import Iterable
 from pathlib import Path
 
+from pipeline.paths import MODELS_DIR
 from pipeline.train.preprocess import FEATURE_SETS
 
-log = logging.getLogger(__name__)
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 #: Feature set -> shipped checkpoint file, the richest first (the one chosen when both fit).
 SHIPPED: dict[str, str] = {"full": "library-full.pt", "albedo_normal": "library-albedo-normal.pt"}
 
@@ -18,16 +16,6 @@ SHIPPED: dict[str, str] = {"full": "library-full.pt", "albedo_normal": "library-
 def shipped_model(feature_set: str) -> Path:
     """Path of the shipped model of ``feature_set``."""
     return MODELS_DIR / SHIPPED[feature_set]
-
-
-def find_checkpoint(path: str) -> str:
-    """``path``, or this installation's copy of the shipped model it names when ``path`` is not
-    here (a config resolved on a client machine and run by a worker in another image)."""
-    name = Path(path).name
-    if not Path(path).exists() and name in SHIPPED.values() and (MODELS_DIR / name).is_file():
-        log.warning("%s not found here: using the shipped %s", path, MODELS_DIR / name)
-        return str(MODELS_DIR / name)
-    return path
 
 
 def feature_set_for(layers: Iterable[str]) -> str | None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import torch
 
 from pipeline.train.checkpoint import read_checkpoint
-from pipeline.train.shipped import find_checkpoint
+from schemas.io import repo_path
 from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig
 
 
@@ -32,7 +32,7 @@ def warm_start(cfg: TrainingConfig) -> WarmStart:
     if cfg.init_from is None:
         return WarmStart(cfg, None, None)
     try:
-        ckpt = read_checkpoint(find_checkpoint(cfg.init_from))
+        ckpt = read_checkpoint(str(repo_path(cfg.init_from)))
     except (OSError, ValueError) as exc:
         raise ValueError(f"training.init_from: {exc}") from None
     saved = TrainingConfig.model_validate(ckpt["config"])

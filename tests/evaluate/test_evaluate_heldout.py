@@ -1,6 +1,7 @@
 import pytest
 
-from pipeline.evaluate.heldout_spaces import CONFIGS_DIR, held_out_spaces, seen_scenes
+from pipeline.evaluate.heldout_spaces import held_out_spaces, seen_scenes
+from pipeline.paths import CONFIGS_DIR
 from schemas.io import SpecError, load
 from schemas.run import DatasetConfig, EvaluationConfig, SpaceItems
 from schemas.spec import PerturbationSpace
@@ -23,23 +24,23 @@ def test_a_test_only_scene_of_the_dataset_is_the_held_out_scene():
     assert seen_scenes(dataset) == {"living_room"}
     assert held_out_spaces(EvaluationConfig(), dataset) == []  # its test items are held out already
     with pytest.raises(SpecError, match="test items only, which are held-out items already"):
-        held_out_spaces(EvaluationConfig(held_out_spaces=["perturbations/reading_room.yaml"]), dataset)
+        held_out_spaces(EvaluationConfig(held_out_spaces=["configs/perturbations/reading_room.yaml"]), dataset)
 
 
-def test_configured_spaces_are_checked_and_resolved(tmp_path):
+def test_configured_spaces_are_checked_and_resolved(tmp_path, monkeypatch):
     dataset = _dataset(("living_room", 3, 1, 1), ("kitchen", 0, 1, 0))
-    with pytest.raises(SpecError, match=r"held_out_spaces.0: 'nowhere.yaml' not found \(looked in"):
-        held_out_spaces(EvaluationConfig(held_out_spaces=["nowhere.yaml"]), dataset, tmp_path)
+    with pytest.raises(SpecError, match=r"held_out_spaces.0: 'nowhere.yaml' not found at .*nowhere.yaml"):
+        held_out_spaces(EvaluationConfig(held_out_spaces=["nowhere.yaml"]), dataset)
     for scene in ("living_room", "kitchen"):  # trained, or validated on (selection sees it)
         with pytest.raises(SpecError, match=f"trains or validates on scene '{scene}'"):
-            held_out_spaces(EvaluationConfig(held_out_spaces=[f"perturbations/{scene}.yaml"]), dataset, tmp_path)
-    (bathroom,) = held_out_spaces(EvaluationConfig(held_out_spaces=["perturbations/bathroom.yaml"]), dataset, tmp_path)
-    assert bathroom.space.scene == "bathroom"  # not beside the config: found under configs/
-    mine = tmp_path / "perturbations" / "bathroom.yaml"
-    mine.parent.mkdir()
+            held_out_spaces(EvaluationConfig(held_out_spaces=[f"configs/perturbations/{scene}.yaml"]), dataset)
+    monkeypatch.chdir(tmp_path)  # a relative path is the repository's, wherever the process runs
+    (bathroom,) = held_out_spaces(EvaluationConfig(held_out_spaces=["configs/perturbations/bathroom.yaml"]), dataset)
+    assert bathroom.space.scene == "bathroom" and str(CONFIGS_DIR / "perturbations") in bathroom.description
+    mine = tmp_path / "bathroom.yaml"
     mine.write_text((CONFIGS_DIR / "perturbations" / "bathroom.yaml").read_text())
-    (beside,) = held_out_spaces(EvaluationConfig(held_out_spaces=["perturbations/bathroom.yaml"]), dataset, tmp_path)
-    assert str(mine) in beside.description  # beside the config first
+    (own,) = held_out_spaces(EvaluationConfig(held_out_spaces=[str(mine)]), dataset)
+    assert str(mine) in own.description
 
 
 def test_with_every_scene_trained_the_held_out_appearance_is_metal():

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from schemas.io import MAX_SPEC_BYTES, SpecError, load, load_document, parse
+from schemas.io import MAX_SPEC_BYTES, SpecError, load, load_document, parse, repo_path
 from tests.conftest import REPO
 
 SPACE_YAML = ("kind: perturbation_space\nscene: living_room\nhotspots: [[0, 1, 0]]\n"
@@ -73,3 +73,30 @@ def test_work_dir_and_spaces_resolve_against_the_config_file(tmp_path, monkeypat
                                         r"against the config file's directory, .*configs\)"):
         load(tmp_path / "configs" / "run.json")
     assert load(REPO / "configs" / "quickstart.yaml").work_dir == str(REPO / "runs")
+
+
+def test_input_files_resolve_beside_the_config_and_stay_repository_relative_inside_it(tmp_path, monkeypatch):
+    """One rule: relative paths resolve beside the config; the repository's own files (shipped
+    models, spaces) are kept repository-relative, so a worker in another checkout or image
+    finds its own copy; ``repo_path`` reads either form back."""
+    cfg = {"kind": "run_config", "dataset": {"space": str(REPO / "configs" / "perturbations" / "bathroom.yaml")},
+           "training": {"init_from": "mine.pt"},
+           "evaluation": {"models": [{"name": "m", "path": "../models/library-full.pt"}],
+                          "held_out_spaces": ["perturbations/kitchen.yaml"]}}
+    (tmp_path / "run.json").write_text(json.dumps(cfg))
+    monkeypatch.chdir(tmp_path.parent)  # the working directory plays no part
+    outside = load(tmp_path / "run.json")
+    assert outside.training.init_from == str(tmp_path / "mine.pt")
+    assert outside.evaluation.held_out_spaces == [str(tmp_path / "perturbations" / "kitchen.yaml")]
+    quick = load(REPO / "configs" / "quickstart.yaml")
+    assert quick.training.init_from == "models/library-full.pt"
+    assert repo_path(quick.training.init_from) == REPO / "models" / "library-full.pt"
+    assert repo_path(outside.training.init_from) == tmp_path / "mine.pt"
+    repo = tmp_path.parent  # a repository holding the config's folder
+    monkeypatch.setattr("schemas.io.REPO", repo)
+    inside = load(tmp_path / "run.json")
+    assert inside.training.init_from == f"{tmp_path.name}/mine.pt"
+    assert repo_path(inside.training.init_from) == tmp_path / "mine.pt"
+    assert inside.evaluation.held_out_spaces == [f"{tmp_path.name}/perturbations/kitchen.yaml"]
+    assert inside.evaluation.models[0].path == "models/library-full.pt"
+    assert outside.evaluation.models[0].path == str(repo / "models" / "library-full.pt")

@@ -14,6 +14,7 @@ from tests.conftest import REPO
 def _config(tmp_path, **evaluation) -> str:
     doc = yaml.safe_load((REPO / "configs" / "quickstart.yaml").read_text())
     doc["dataset"]["space"] = str(REPO / "configs" / "perturbations" / "living_room.yaml")
+    doc["training"]["init_from"] = str(REPO / "models" / "library-full.pt")
     doc["evaluation"] = {**doc.get("evaluation", {}), **evaluation}
     path = tmp_path / "run.yaml"
     path.write_text(yaml.safe_dump(doc))
@@ -30,14 +31,17 @@ def test_a_misspelled_method_names_the_pattern_and_the_known_methods(tmp_path):
 def test_paths_are_checked_and_where_they_resolve_is_said(tmp_path):
     res = CliRunner().invoke(app, ["validate", _config(tmp_path, models=[{"name": "mine", "path": "gone.pt"}],
                                                        methods=["kpcn"])])
-    assert res.exit_code == 2 and f"evaluation.models.0.path: '{tmp_path / 'gone.pt'}' does not exist" in res.output
+    gone = tmp_path / "gone.pt"
+    assert res.exit_code == 2 and f"evaluation.models.0.path: '{gone}' not found at {gone}" in res.output
     assert "pattern 'kpcn' matches no method" in res.output  # the model is named 'mine' here
     res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=["perturbations/attic.yaml"])])
-    assert res.exit_code == 2 and "held_out_spaces.0: 'perturbations/attic.yaml' not found (looked in" in res.output
-    assert str(tmp_path) in res.output and str(REPO / "configs") in res.output
-    res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=["perturbations/kitchen.yaml"])])
+    attic = tmp_path / "perturbations" / "attic.yaml"  # beside the config, the one rule
+    assert res.exit_code == 2 and f"held_out_spaces.0: '{attic}' not found at {attic}" in res.output
+    kitchen = REPO / "configs" / "perturbations" / "kitchen.yaml"
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, held_out_spaces=[str(kitchen)])])
     assert res.exit_code == 0, res.output
-    assert f"'perturbations/kitchen.yaml' resolved against {REPO / 'configs' / 'perturbations'}" in res.output
+    assert f"evaluation.held_out_spaces.0: 'configs/perturbations/kitchen.yaml' is in the repository ({kitchen})" \
+        in res.output
     assert f"work_dir resolves against the config file's directory, {tmp_path}" in res.output
     assert json.loads(res.stdout.strip().splitlines()[-1])["valid"] is True
 

@@ -11,8 +11,9 @@ from pipeline.evaluate.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.preprocess import FEATURE_SETS
-from pipeline.train.shipped import SHIPPED, feature_set_for, find_checkpoint, read_card, shipped_model
-from schemas.io import load
+from pipeline.train.shipped import SHIPPED, feature_set_for, read_card, shipped_model
+from schemas.io import load, repo_path
+from schemas.run import RunConfig
 from tests.conftest import REPO
 
 
@@ -57,7 +58,7 @@ def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
     from pipeline.train.loop import train
 
     quick = load(REPO / "configs" / "quickstart.yaml")
-    assert (REPO / "configs" / quick.training.init_from).resolve() == shipped_model("full")
+    assert repo_path(quick.training.init_from) == shipped_model("full")
     patches = str(tmp_path / "patches.zarr")
     extract_store(DatasetStore(tiny_store), quick.patches.model_copy(update={"size": 16, "per_item": 4}), patches)
     cfg = quick.training.model_copy(update={"init_from": str(shipped_model("full")), "steps": 3, "batch_size": 4,
@@ -70,7 +71,10 @@ def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
     assert moved  # three steps from the shipped weights, not a fresh network
 
 
-def test_a_shipped_model_named_by_another_machines_path_is_found_here():
-    elsewhere = "/client/checkout/models/library-full.pt"  # resolved on the submitting machine
-    assert find_checkpoint(elsewhere) == str(shipped_model("full"))
-    assert find_checkpoint("/nowhere/mine.pt") == "/nowhere/mine.pt"  # a user's own: their error to see
+def test_a_shipped_model_named_by_a_config_is_found_in_any_checkout():
+    """A config loaded on a client names the shipped model repository-relative, so the worker
+    that runs it (another checkout or image) reads its own copy."""
+    sent = load(REPO / "configs" / "quickstart.yaml").model_dump(mode="json", exclude_unset=True)
+    received = RunConfig.model_validate(sent)
+    assert received.training.init_from == "models/library-full.pt"
+    assert repo_path(received.training.init_from) == shipped_model("full")
