@@ -63,8 +63,8 @@ def main() -> None:
     steps = args.steps or (200 if args.quick else 600)
     base = {"device": "cpu", "steps": steps, "checkpoint_every": 0, **(QUICK_BASE if args.quick else {})}
 
-    from pipeline.evaluate.metrics import relmse, ssim
     from pipeline.patches.extract import extract_patches
+    from pipeline.score.metrics import relmse, ssim
     from pipeline.store import DatasetStore
     from pipeline.train.loop import train
     from schemas.run import PatchConfig, TrainingConfig

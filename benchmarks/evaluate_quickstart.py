@@ -1,6 +1,7 @@
 """Wall time of the evaluation stage on a finished quickstart run (`make demo` first).
 
-Runs ``prepare_and_evaluate`` with the run config's evaluation section (held-out items, every
+Runs the evaluation's composition (``pipeline.flows.compose.evaluate_run``, every step in this
+process) with the run config's evaluation section (held-out items, every
 method, FLIP, OIDN, the stability suite, timing at the configured size; the model-size sweep as
 configured) on the run's store and checkpoint, into a scratch directory, timing each phase
 through the stage's progress events (preparation: the held-out render and the sweep's training).
@@ -33,9 +34,10 @@ def main() -> None:
     args = ap.parse_args()
 
     from pipeline.core import progress
-    from pipeline.evaluate.stage import PHASES, prepare_and_evaluate
-    from pipeline.evaluate.summary import headline_markdown
+    from pipeline.evaluate.stage import PHASES
+    from pipeline.flows.compose import evaluate_run
     from pipeline.paths import RunPaths
+    from pipeline.report.summary import headline_markdown
     from pipeline.train.loop import CHECKPOINT_NAME
     from schemas.io import load
     from schemas.report import EvaluationReport
@@ -61,8 +63,7 @@ def main() -> None:
     progress.subscribe(listener)
     t0 = time.perf_counter()
     try:
-        _, json_path = prepare_and_evaluate(paths.store, model, evaluation, out, patch_store=paths.patches,
-                                            training=cfg.training)
+        _, json_path = evaluate_run(paths.store, model, evaluation, out, cfg.training, paths.patches)
     finally:
         progress.unsubscribe(listener)
     total = time.perf_counter() - t0

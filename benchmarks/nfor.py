@@ -151,9 +151,9 @@ def render_item(size: int, item: int, ref_spp: int):
 
 def spp_rows(ladder, reference: np.ndarray) -> list[dict]:
     """relMSE of the noisy mean, Gaussian, NL-means and NFOR per rung, NFOR's s/Mpx."""
-    from pipeline.evaluate.metrics import relmse
     from pipeline.nfor import nfor
     from pipeline.nfor.baselines import gaussian_denoise, nlmeans_denoise
+    from pipeline.score.metrics import relmse
 
     mpx = reference.shape[0] * reference.shape[1] / 1e6
     rows = []
@@ -181,8 +181,8 @@ def compare(a: dict, b: dict, reference: np.ndarray | None, tungsten: str | None
     at 1 thread), relMSE."""
     import torch
 
-    from pipeline.evaluate.metrics import relmse
     from pipeline.nfor import nfor
+    from pipeline.score.metrics import relmse
 
     mpx = a["color"].shape[0] * a["color"].shape[1] / 1e6
     if tungsten:

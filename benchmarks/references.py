@@ -50,13 +50,13 @@ def main() -> None:
 
     variant = select_variant()
     from pipeline.core.threads import apply_threads
-    from pipeline.evaluate.metrics import relmse
     from pipeline.perturb.sampling import render_seeds
     from pipeline.references.adaptive import estimate_rel_mse
     from pipeline.references.nfor_style import nfor_reference
     from pipeline.render.ladder import render_ladder, render_reference
     from pipeline.render.pruning import sample_valid_perturbation
     from pipeline.render.scene import render_scene
+    from pipeline.score.metrics import relmse
     from schemas.io import load
 
     apply_threads()

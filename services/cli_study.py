@@ -30,11 +30,15 @@ ABLATION = {
 
 def _study(kind: str, config: Path, steps: int, seeds: int) -> None:
     cfg = load_run_config(config, f"mcdp study {kind}")
-    from pipeline.evaluate.study import ablation, leave_one_out, run_study
     from pipeline.paths import RunPaths
-    from pipeline.store import DatasetStore, StoreError
+    from services.env import configure_prefect
 
     paths = RunPaths.of(cfg)
+    configure_prefect(paths.prefect_home)  # the composition lives with the flows (no server starts)
+    from pipeline.evaluate.study import ablation, leave_one_out
+    from pipeline.flows.compose import run_study
+    from pipeline.store import DatasetStore, StoreError
+
     try:
         store = DatasetStore(paths.store)
     except StoreError as exc:
@@ -81,8 +85,8 @@ def register(app: typer.Typer) -> None:
         """Write the results page from the library report, the studies found under the run's
         study/ directory, and optionally the quickstart report and the inference benchmark."""
         cfg = load_run_config(config, "mcdp study results")
-        from pipeline.evaluate.results_page import write_results_page
         from pipeline.paths import RunPaths
+        from pipeline.report.results_page import write_results_page
 
         for path, option in ((report, "--report"), (quickstart, "--quickstart"), (inference, "--inference"),
                              (notes, "--notes")):

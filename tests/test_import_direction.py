@@ -9,9 +9,11 @@ import pytest
 from tests.conftest import REPO
 
 #: The stages in flow order; a package may import its own rank and lower ranks only.
-#: The store (the data contract, its item layout included) comes before the stages that write it.
-ORDER = ["core", "paths", "store", "perturb", "scenes", "render", "nfor", "references", "dataset", "patches", "train",
-         "evaluate", "export", "catalog", "flows"]
+#: The store (the data contract, its item layout included) comes before the stages that write it;
+#: scoring before training (validation scores as the evaluation does) and the report before the
+#: evaluation (the report reads only its schema and the image strips).
+ORDER = ["core", "paths", "store", "perturb", "scenes", "render", "nfor", "references", "dataset", "patches", "score",
+         "report", "train", "evaluate", "export", "catalog", "flows"]
 RANK = {name: rank for rank, name in enumerate(ORDER)}
 
 

@@ -1,26 +1,21 @@
-"""Every method the evaluation can run, by family, and the selection by name patterns.
+"""Every method the evaluation can run, and the selection by name patterns.
 
-Families: ``input`` and ``baseline`` (every ``Method`` instance defined in
-``pipeline.evaluate.methods``: the noisy input and the classical filters, plus its
-``nfor_method()``), ``oidn`` (``pipeline.evaluate.oidn``) and ``model`` (the configured
-checkpoints). Adding a method is one adapter returning ``Method`` objects plus one line in
-``available``. Selection patterns are globs applied in order; a leading '!' removes matches.
+The built-in methods are the registry's entries (``pipeline.evaluate.names.BUILTINS``: the noisy
+input, the classical baselines and NFOR in ``methods``, OIDN in ``oidn``), each built by its
+adapter; models are the configured checkpoints. Adding a method is one registry entry and its
+adapter function. Selection patterns are globs applied in order; a leading '!' removes matches.
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from functools import partial
 
-from pipeline.evaluate import methods as method_module
-from pipeline.evaluate.methods import NOISY, Method, nfor_method
 from pipeline.evaluate.models import device_name, kernel_split
-from pipeline.evaluate.names import NFOR, select_names
-from pipeline.evaluate.oidn import DEVICE as OIDN_DEVICE
-from pipeline.evaluate.oidn import oidn_methods
-from pipeline.evaluate.run import Split
+from pipeline.evaluate.names import BUILTINS, Builtin, select_names
+from pipeline.score.method import Method
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
-from pipeline.train.device import resolve_device
 from schemas.io import repo_path
 from schemas.report import MethodInfo, TrainingSummary
 from schemas.run import ModelSpec
@@ -28,27 +23,19 @@ from schemas.run import ModelSpec
 
 @dataclass(frozen=True)
 class Entry:
-    """A method with what the report says about it; ``split`` for kernel predictors."""
+    """A method with what the report says about it."""
 
     method: Method
     info: MethodInfo
-    split: Split | None = None
 
 
-def baseline_entries(device: str = "cpu") -> list[Entry]:
-    """The noisy input, every other ``Method`` defined in ``pipeline.evaluate.methods``, and NFOR
-    on ``device`` ('auto': CUDA when available)."""
-    found = [v for v in vars(method_module).values() if isinstance(v, Method) and v is not NOISY]
-    nfor_device = None if device == "auto" else device
-    entries = [Entry(m, MethodInfo(name=m.name, family="input" if m is NOISY else "baseline", device="cpu"))
-               for m in [NOISY, *found]]
-    return entries + [Entry(nfor_method(device=nfor_device),
-                            MethodInfo(name=NFOR, family="baseline", device=device_name(resolve_device(device))))]
-
-
-def oidn_entries(threads: int = 0) -> list[Entry]:
-    device = OIDN_DEVICE + (f", {threads} threads" if threads else "")
-    return [Entry(m, MethodInfo(name=m.name, family="oidn", device=device)) for m in oidn_methods(threads)]
+def builtin_entry(builtin: Builtin, device: str = "cpu", threads: int = 0) -> Entry:
+    """``builtin`` made by its adapter, on ``device`` ('auto': CUDA when available) where it
+    runs on torch, on ``threads`` CPU threads where it takes a count (0: its own choice)."""
+    module, function = builtin.build.split(":")
+    make = getattr(importlib.import_module(f"pipeline.evaluate.{module}"), function)
+    method = make(builtin.name, device=device, threads=threads, **dict(builtin.params))
+    return Entry(method, MethodInfo(name=builtin.name, family=builtin.family, device=method.device))
 
 
 def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
@@ -59,15 +46,16 @@ def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
     training = TrainingSummary(steps_planned=extra.get("steps_planned"), steps_done=extra.get("steps"),
                                stopped_by=extra.get("stopped_by"), feature_set=denoiser.cfg.feature_set,
                                init_from=(extra.get("init_from") or {}).get("path"))
-    info = MethodInfo(name=spec.name, family="model", device=device_name(denoiser.device), source=spec.path,
+    device_label = device_name(denoiser.device)
+    info = MethodInfo(name=spec.name, family="model", device=device_label, source=spec.path,
                       params=cost.params, flops_per_mpx=cost.flops_per_mpx, training=training)
-    return Entry(Method(spec.name, denoiser.denoise), info, partial(kernel_split, denoiser))
+    return Entry(Method(spec.name, denoiser.denoise, split=partial(kernel_split, denoiser), device=device_label), info)
 
 
 def available(models: list[ModelSpec], device: str = "cpu", oidn_threads: int = 0) -> list[Entry]:
-    """Every method, in report order: input, baselines, OIDN (on ``oidn_threads`` CPU threads, 0:
-    OIDN's choice), models (models and NFOR on ``device``)."""
-    return [*baseline_entries(device), *oidn_entries(oidn_threads), *(model_entry(s, device) for s in models)]
+    """Every method, in report order: the built-in ones (OIDN on ``oidn_threads`` CPU threads,
+    0: OIDN's choice), then the models (models and NFOR on ``device``)."""
+    return [*(builtin_entry(b, device, oidn_threads) for b in BUILTINS), *(model_entry(s, device) for s in models)]
 
 
 def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:

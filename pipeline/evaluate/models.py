@@ -12,8 +12,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from pipeline.evaluate.methods import Buffers
-from pipeline.evaluate.run import KernelSplit
+from pipeline.score.method import Buffers, KernelSplit
 from pipeline.train.checkpoint import Denoiser
 from pipeline.train.kernels import KernelFilter
 

@@ -1,14 +1,13 @@
-"""The names of the evaluation's built-in methods and their selection by patterns, importable
-without loading any method (``mcdp validate`` checks patterns in well under a second).
-
-``pipeline.evaluate.methods`` and ``pipeline.evaluate.oidn`` build their methods under these
-names; ``pipeline.evaluate.catalog`` registers them (a test keeps the two lists equal).
+"""The registry of the evaluation's built-in methods, one entry each (name, family, the adapter
+that builds it), and the selection of methods by name patterns. Importable without loading any
+method: ``mcdp validate`` checks patterns in well under a second; ``pipeline.evaluate.catalog``
+builds each entry when an evaluation runs.
 """
 from __future__ import annotations
 
 import fnmatch
+from dataclasses import dataclass
 
-NOISY, GAUSSIAN, NLMEANS, NFOR = "noisy", "gaussian", "nlmeans", "nfor"
 #: Method name of the run's own model when ``evaluation.models`` is empty.
 RUN_MODEL_NAME = "kpcn"
 #: OIDN's qualities and input sets (``pipeline.evaluate.oidn``).
@@ -16,12 +15,32 @@ OIDN_QUALITIES = ("fast", "balanced", "high")
 OIDN_INPUTS = ("color", "aux", "clean")
 
 
+@dataclass(frozen=True)
+class Builtin:
+    """A built-in method: its ``name``, report ``family`` ('input', 'baseline', 'oidn') and
+    ``build``, 'module:function' of ``pipeline.evaluate`` called as ``function(name, device=,
+    threads=, **params)`` to make its ``pipeline.score.method.Method``."""
+
+    name: str
+    family: str
+    build: str
+    params: tuple[tuple[str, str], ...] = ()
+
+
 def oidn_name(quality: str, inputs: str) -> str:
     return f"oidn-{quality}-{inputs}"
 
 
 #: Every built-in method, in report order: the input, the classical baselines, NFOR, OIDN.
-BUILTIN_METHODS = (NOISY, GAUSSIAN, NLMEANS, NFOR, *(oidn_name(q, a) for q in OIDN_QUALITIES for a in OIDN_INPUTS))
+BUILTINS: tuple[Builtin, ...] = (
+    Builtin("noisy", "input", "methods:noisy"),
+    Builtin("gaussian", "baseline", "methods:gaussian"),
+    Builtin("nlmeans", "baseline", "methods:nlmeans"),
+    Builtin("nfor", "baseline", "methods:nfor_method"),
+    *(Builtin(oidn_name(q, a), "oidn", "oidn:oidn_method", (("quality", q), ("aux", a)))
+      for q in OIDN_QUALITIES for a in OIDN_INPUTS),
+)
+BUILTIN_METHODS = tuple(b.name for b in BUILTINS)
 
 
 def registered_names(model_names: list[str]) -> list[str]:

@@ -22,10 +22,9 @@ import numpy as np
 import pyoidn
 
 from pipeline.core.threads import cpu_threads
-from pipeline.evaluate.methods import Buffers, Method
 from pipeline.evaluate.names import OIDN_INPUTS as AUX_MODES
 from pipeline.evaluate.names import OIDN_QUALITIES as QUALITIES
-from pipeline.evaluate.names import oidn_name
+from pipeline.score.method import Buffers, Method
 
 DEVICE = "cpu"
 
@@ -98,7 +97,9 @@ def oidn_denoise(buffers: Buffers, quality: str, aux: str, threads: int = 0) -> 
                       hdr=True, cleanAux=aux == "clean")
 
 
-def oidn_methods(threads: int = 0) -> list[Method]:
-    """Every quality x input set, named ``oidn-{quality}-{aux}``, on ``threads`` CPU threads."""
-    return [Method(oidn_name(q, a), partial(oidn_denoise, quality=q, aux=a, threads=threads))
-            for q in QUALITIES for a in AUX_MODES]
+def oidn_method(name: str, device: str = "cpu", threads: int = 0, quality: str = "high", aux: str = "clean"
+                ) -> Method:
+    """OIDN of ``quality`` on input set ``aux`` as method ``name``, on ``threads`` CPU threads
+    (0: OIDN's choice; OIDN runs on the CPU whatever ``device`` says)."""
+    label = DEVICE + (f", {threads} threads" if threads else "")
+    return Method(name, partial(oidn_denoise, quality=quality, aux=aux, threads=threads), device=label)

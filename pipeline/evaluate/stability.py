@@ -14,10 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.evaluate.identical import IdenticalOutputs
-from pipeline.evaluate.methods import NOISY, Method
-from pipeline.evaluate.metrics import relmse
-from pipeline.evaluate.run import finite
 from pipeline.evaluate.stress import StressCase
+from pipeline.score.method import Method, finite
+from pipeline.score.metrics import relmse
 from schemas.report import StabilityRow
 
 #: Longest exception message kept in a row.
@@ -74,7 +73,7 @@ def stability_matrix(methods: list[Method], cases: list[StressCase], trim: float
     observes each case's outputs."""
     rows = []
     for case in cases:
-        input_error = relmse(finite(case.inputs(NOISY)["color"]), case.reference, trim)
+        input_error = relmse(finite(case.noisy_color()), case.reference, trim)
         outputs = {}
         for method in methods:
             row, out = stability_row(method, case, trim, input_error)

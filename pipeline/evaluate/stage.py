@@ -2,34 +2,31 @@
 baselines, OIDN, trained models) on the store's test items and the held-out items at every total
 spp, the stability suite, timing at a stated size, and the model-size sweep's checkpoints on
 validation items (selection) and test items (reported); written as an HTML + JSON report. The
-held-out items and the sweep's checkpoints are made beforehand: by their own tasks in the
-evaluate-model flow, or one after another here by ``prepare_and_evaluate``."""
+held-out items and the sweep's checkpoints are made beforehand (``pipeline.flows.compose.evaluate_run``:
+by their own tasks in the evaluate-model flow, or one after another in this process)."""
 from __future__ import annotations
 
-import os
-
 from pipeline.core import progress
-from pipeline.dataset import build_dataset
 from pipeline.evaluate.catalog import Entry, available, select
-from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
-from pipeline.evaluate.heldout_spaces import held_out_spaces, seen_scenes
+from pipeline.evaluate.heldout import store_dataset
+from pipeline.evaluate.heldout_spaces import seen_scenes
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
-from pipeline.evaluate.methods import method_inputs
 from pipeline.evaluate.names import RUN_MODEL_NAME
-from pipeline.evaluate.report import write_report
-from pipeline.evaluate.run import aggregate, evaluate, scene_of
+from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.selection import select_smallest
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import StressCase, item_case, nearest_spp, stress_cases
-from pipeline.evaluate.sweep import score_sweep, sweep_configs
+from pipeline.evaluate.sweep import score_sweep
 from pipeline.evaluate.timing import tiled_item, time_method
+from pipeline.report.page import write_report
+from pipeline.score.aggregate import aggregate
+from pipeline.score.floor import noise_floor
+from pipeline.score.method import method_inputs, scene_of
 from pipeline.store import DatasetStore, StoreError
 from pipeline.store.item import Item
-from pipeline.train.loop import train
 from schemas.report import EvaluationReport, ItemInfo, MetricSettings, StressCaseInfo, TimingSettings
-from schemas.run import EvaluationConfig, ModelSpec, TrainingConfig
+from schemas.run import EvaluationConfig, ModelSpec
 
 SWEEP_DIR = "sweep"
 #: Phases of the ``evaluate`` progress events.
@@ -96,8 +93,7 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
     methods = [e.method for e in entries]
     identical = IdenticalOutputs([m.name for m in methods])
     progress.emit("evaluate", 0, len(PHASES))
-    per_item, strips = evaluate(test, methods, flip=cfg.flip, trim=cfg.trim, held_out=held, identical=identical,
-                                splits={e.method.name: e.split for e in entries if e.split is not None})
+    per_item, strips = evaluate(test, methods, flip=cfg.flip, trim=cfg.trim, held_out=held, identical=identical)
     progress.emit("evaluate", 1, len(PHASES))
     cases = _cases(test[0], held, cfg) if cfg.stability.enabled else []
     stability = stability_matrix(methods, cases, cfg.trim, identical)
@@ -141,24 +137,3 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))
     return paths
-
-
-def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str, *,
-                         patch_store: str | None = None, training: TrainingConfig | None = None) -> tuple[str, str]:
-    """What the evaluate-model flow does, one step after another in this process: render the
-    held-out items (beside the store, ``heldout.held_out_store_path``), train the sweep's
-    models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
-    then ``evaluate_store``."""
-    held_out = None
-    store = DatasetStore(store_path)
-    spaces = held_out_spaces(cfg, store_dataset(store))
-    if spaces:
-        dataset = held_out_dataset(store, spaces, cfg.held_out_count)
-        held_out = build_dataset(held_out_store_path(store_path, dataset), dataset)
-    sweep = {}
-    if cfg.model_sweep.enabled:
-        if patch_store is None or training is None:
-            raise ValueError("evaluation.model_sweep is enabled: pass patch_store and training")
-        sweep = {name: train(patch_store, c, os.path.join(out_dir, SWEEP_DIR, name))
-                 for name, c in sweep_configs(training, cfg.model_sweep).items()}
-    return evaluate_store(store_path, model_path, cfg, out_dir, held_out_store=held_out, sweep=sweep)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.core import seeds
-from pipeline.evaluate.methods import Buffers, Method, method_inputs
+from pipeline.score.method import Buffers, Method, method_inputs
 from pipeline.store.item import Item
 
 #: (half A, half B, reference, samples per half, rng) -> the same, corrupted (inputs not modified).
@@ -42,6 +42,10 @@ class StressCase:
 
     def inputs(self, method: Method) -> Buffers:
         return method_inputs(method, self.item, self.spp) if self.item is not None else dict(self.buffers)
+
+    def noisy_color(self) -> np.ndarray:
+        """The input's noisy colour (H, W, 3), what every method starts from."""
+        return (self.item.buffers(self.spp) if self.item is not None else self.buffers)["color"]
 
     def unsupported(self, method: Method) -> str | None:
         """Why ``method`` cannot take this case's input (one line), or None when it can."""

@@ -3,12 +3,9 @@
 the selection rule sees) and on test items (reported only)."""
 from __future__ import annotations
 
-from collections import defaultdict
-
-import numpy as np
-
-from pipeline.evaluate.metrics import relmse
-from pipeline.evaluate.run import scene_of
+from pipeline.score.aggregate import means
+from pipeline.score.loop import score
+from pipeline.score.method import Method
 from pipeline.store.item import Item
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
@@ -30,16 +27,10 @@ def sweep_configs(base: TrainingConfig, grid: ModelSweepConfig) -> dict[str, Tra
     return out
 
 
-def scene_relmse(denoise, items: list[Item], trim: float) -> dict[str, float]:
-    """Scene -> mean relMSE of ``denoise`` over the scene's items and total spps, plus
+def scene_relmse(method: Method, items: list[Item], trim: float) -> dict[str, float]:
+    """Scene -> mean relMSE of ``method`` over the scene's items and total spps, plus
     ``ALL_SCENES`` over every item when there are two or more scenes."""
-    errors: dict[str, list[float]] = defaultdict(list)
-    for item in items:
-        for spp in item.total_spps:
-            errors[scene_of(item)].append(relmse(denoise(item.buffers(spp)), item.reference, trim))
-    if len(errors) > 1:
-        errors[ALL_SCENES] = [e for v in list(errors.values()) for e in v]
-    return {scene: float(np.mean(v)) for scene, v in errors.items()}
+    return means(score([method], items, metrics=("relmse",), trim=trim), "relmse", lambda r: r.scene, ALL_SCENES)
 
 
 def score_sweep(checkpoints: dict[str, str], validation: list[Item], test: list[Item], trim: float = 0.0
@@ -53,8 +44,9 @@ def score_sweep(checkpoints: dict[str, str], validation: list[Item], test: list[
     for name, path in checkpoints.items():
         denoiser = load_denoiser(path)
         cost = model_cost(denoiser.cfg)
-        tested = scene_relmse(denoiser.denoise, test, trim)
-        for scene, err in scene_relmse(denoiser.denoise, validation, trim).items():
+        method = Method(name, denoiser.denoise)
+        tested = scene_relmse(method, test, trim)
+        for scene, err in scene_relmse(method, validation, trim).items():
             rows.append(ModelSelectionRow(scene=scene, model=name, blocks=denoiser.cfg.blocks,
                                           channels=denoiser.cfg.channels, kernel_size=denoiser.cfg.kernel_size,
                                           params=cost.params, flops_per_mpx=cost.flops_per_mpx, val_relmse=err,

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from pipeline.evaluate.methods import Buffers, Method
+from pipeline.score.method import Buffers, Method
 from pipeline.store.item import Item
 
 

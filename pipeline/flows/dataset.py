@@ -26,8 +26,9 @@ from schemas.spec import PerturbationSpace
 DASK_WINDOW = 64
 
 
-@task(retries=2, retry_delay_seconds=1, task_run_name="render-item-{item.index}")
-def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu: bool = False) -> int:
+@task(retries=2, retry_delay_seconds=1, task_run_name="render-{kind}-{item.index}")
+def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu: bool = False,
+                     kind: str = "item") -> int:
     with gpu_slot(gpu):
         render_workers.render(store_path, cfg, item)
     return item.index
@@ -41,14 +42,14 @@ def _loaded(cfg: DatasetConfig) -> DatasetConfig:
     return cfg.model_copy(update={"spaces": spaces})
 
 
-def _windowed(window: int, gpu: bool):
-    """An item runner submitting at most ``window`` render tasks at a time."""
+def _windowed(window: int, gpu: bool, kind: str):
+    """An item runner submitting at most ``window`` render tasks (``render-KIND-N``) at a time."""
     def run(path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Iterator[int]:
         pending, running = deque(items), set[PrefectFuture]()
         while pending or running:
             with gpu_placement(gpu):
                 while pending and len(running) < window:
-                    running.add(render_item_task.submit(path, cfg, pending.popleft(), gpu))
+                    running.add(render_item_task.submit(path, cfg, pending.popleft(), gpu, kind))
             done = next(as_completed(list(running)))
             running.discard(done)
             yield done.result()
@@ -62,9 +63,14 @@ def generate_dataset(config: RunConfig, store_path: str | None = None, workers: 
     WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
     ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask cluster);
     returns its path."""
-    path = store_path or RunPaths.of(config).store
-    cfg = _loaded(config.dataset)
+    return render_store(store_path or RunPaths.of(config).store, _loaded(config.dataset), "item", workers)
+
+
+def render_store(path: str, cfg: DatasetConfig, kind: str = "item", workers: int | None = None) -> str:
+    """Render every missing item of ``cfg`` into the store at ``path`` as ``render-KIND-N``
+    tasks (the step ``render`` of ``pipeline.flows.compose``), on ``workers`` local processes
+    (as ``generate_dataset``); returns the path."""
     gpu = is_cuda(str(open_store(path, cfg).attrs["variant"]))
     local = 1 if gpu or dask_address() else (workers or render_workers.default_workers())
     with render_workers.local_workers(local) as window:
-        return build_dataset(path, cfg, _windowed(DASK_WINDOW if dask_address() else window, gpu))
+        return build_dataset(path, cfg, _windowed(DASK_WINDOW if dask_address() else window, gpu, kind))

@@ -1,74 +1,47 @@
 """Flows ``evaluate-model`` and ``nightly-evaluation``.
 
-``evaluate-model`` runs three kinds of task: ``render-held-out-N`` (the held-out items, rendered
-like dataset items), ``train-sweep-NAME`` (one per model of the size sweep) and ``evaluate``,
-which only scores (test and held-out items, every selected method, the stability suite, the
-sweep's checkpoints) and writes the HTML + JSON report; the headline is published as Prefect
-artifacts. GPU-bound tasks hold a slot of the ``gpu`` concurrency limit. ``nightly-evaluation``
-evaluates the newest model of the work directory on the run's fixed test set and appends the
-night to the nightly history."""
+``evaluate-model`` runs ``pipeline.flows.compose.evaluate_run`` with three kinds of task:
+``render-held-out-N`` (the held-out items, rendered as dataset items are), ``train-sweep-NAME``
+(one per model of the size sweep) and ``evaluate``, which only scores (test and held-out items,
+every selected method, the stability suite, the sweep's checkpoints) and writes the HTML + JSON
+report; the headline is published as Prefect artifacts. GPU-bound tasks hold a slot of the
+``gpu`` concurrency limit. ``nightly-evaluation`` evaluates the newest model of the work
+directory on the run's fixed test set and appends the night to the nightly history."""
 from __future__ import annotations
 
 import datetime as dt
 import os
-from collections.abc import Iterator
 
 from prefect import flow, task
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 from pipeline.catalog import newest_model
-from pipeline.core import progress
-from pipeline.dataset import PlannedItem, build_dataset, render_item
-from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
-from pipeline.evaluate.heldout_spaces import held_out_spaces
-from pipeline.evaluate.history import append_night
-from pipeline.evaluate.stage import SWEEP_DIR, evaluate_store
-from pipeline.evaluate.summary import headline_markdown
-from pipeline.evaluate.sweep import sweep_configs
-from pipeline.flows.dataset import generate_dataset
-from pipeline.flows.scaling import gpu_slot, is_cuda
+from pipeline.flows.compose import SERIAL, Steps, evaluate_run
+from pipeline.flows.dataset import generate_dataset, render_store
+from pipeline.flows.patches import extract_task
+from pipeline.flows.scaling import gpu_slot
+from pipeline.flows.training import train_task
 from pipeline.paths import RunPaths
-from pipeline.store import DatasetStore
+from pipeline.report.history import append_night
+from pipeline.report.summary import headline_markdown
 from pipeline.train.device import resolve_device
-from pipeline.train.loop import CHECKPOINT_NAME, train
+from pipeline.train.loop import CHECKPOINT_NAME
 from schemas.report import EvaluationReport
-from schemas.run import DatasetConfig, EvaluationConfig, RunConfig, TrainingConfig
+from schemas.run import EvaluationConfig, RunConfig
 
 HISTORY_DIR = "nightly"
-
-
-def _on_gpu(device: str) -> bool:
-    return resolve_device(device).type == "cuda"
-
-
-@task(retries=2, retry_delay_seconds=1, task_run_name="render-held-out-{item.index}")
-def render_held_out_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu: bool = False) -> int:
-    with gpu_slot(gpu):
-        render_item(store_path, cfg, item)
-    return item.index
-
-
-def _held_out_runner(gpu: bool):
-    """A ``build_dataset`` item runner: one ``render-held-out`` task per item, in turn."""
-    def run(path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Iterator[int]:
-        for item in items:
-            yield render_held_out_task(path, cfg, item, gpu)
-
-    return run
-
-
-@task(task_run_name="train-sweep-{name}")
-def train_sweep_task(patch_store: str, cfg: TrainingConfig, out_dir: str, name: str) -> str:
-    with gpu_slot(_on_gpu(cfg.device)):
-        return train(patch_store, cfg, out_dir,
-                     progress=lambda step, _loss: progress.emit(f"sweep {name}", step, cfg.steps))
 
 
 @task(task_run_name="evaluate")
 def evaluate_task(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
                   held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
-    with gpu_slot(_on_gpu(cfg.device)):
-        return evaluate_store(store_path, model_path, cfg, out_dir, held_out_store=held_out_store, sweep=sweep)
+    """The step ``score`` of ``pipeline.flows.compose`` as a task; on CUDA it holds a ``gpu`` slot."""
+    with gpu_slot(resolve_device(cfg.device).type == "cuda"):
+        return SERIAL.score(store_path, model_path, cfg, out_dir, held_out_store, sweep)
+
+
+#: The compositions' steps as tasks (``render-KIND-N``, ``extract-patches``, ``train-sweep-NAME``, ``evaluate``).
+TASKS = Steps(render=render_store, extract=extract_task, train=train_task, score=evaluate_task)
 
 
 def publish(report_json: str, report_html: str) -> None:
@@ -80,31 +53,6 @@ def publish(report_json: str, report_html: str) -> None:
                           description="every method, scene and spp")
 
 
-def _held_out(store_path: str, cfg: EvaluationConfig) -> str | None:
-    """Render the held-out items beyond the store's own (``render-held-out`` tasks); their store's
-    path, None without."""
-    store = DatasetStore(store_path)
-    spaces = held_out_spaces(cfg, store_dataset(store))
-    if not spaces:
-        return None
-    dataset = held_out_dataset(store, spaces, cfg.held_out_count)
-    path = held_out_store_path(store_path, dataset)
-    return build_dataset(path, dataset, _held_out_runner(is_cuda(str(store.attrs.get("variant", "")))))
-
-
-def _sweep(config: RunConfig, out_dir: str) -> dict[str, str]:
-    """Train every model of the size sweep (``train-sweep`` tasks) on the run's patches."""
-    grid = config.evaluation.model_sweep
-    if not grid.enabled:
-        return {}
-    patches = RunPaths.of(config).patches
-    if not os.path.exists(patches):
-        raise FileNotFoundError(f"evaluation.model_sweep is enabled but the run has no patch store at {patches!r}; "
-                                "run the extract-patches flow first, or disable the sweep")
-    return {name: train_sweep_task(patches, cfg, os.path.join(out_dir, SWEEP_DIR, name), name)
-            for name, cfg in sweep_configs(config.training, grid).items()}
-
-
 @flow(name="evaluate-model")
 def evaluate_model(config: RunConfig, model_path: str | None = None, store_path: str | None = None,
                    out_dir: str | None = None) -> dict[str, str]:
@@ -112,10 +60,8 @@ def evaluate_model(config: RunConfig, model_path: str | None = None, store_path:
     (default: the run's store) and the held-out items; returns the report paths."""
     paths = RunPaths.of(config)
     model = model_path or os.path.join(paths.model_dir, CHECKPOINT_NAME)
-    store, out = store_path or paths.store, out_dir or paths.report_dir
-    held_out = _held_out(store, config.evaluation)
-    sweep = _sweep(config, out)
-    html, js = evaluate_task(store, model, config.evaluation, out, held_out, sweep)
+    html, js = evaluate_run(store_path or paths.store, model, config.evaluation, out_dir or paths.report_dir,
+                            config.training, paths.patches, TASKS)
     publish(js, html)
     return {"report_html": html, "report_json": js}
 

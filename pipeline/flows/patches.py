@@ -4,18 +4,16 @@ from __future__ import annotations
 
 from prefect import flow, task
 
-from pipeline.core import progress
+from pipeline.flows.compose import SERIAL
 from pipeline.flows.scaling import task_runner
-from pipeline.patches.extract import extract_store
 from pipeline.paths import RunPaths
-from pipeline.store import DatasetStore
-from schemas.run import RunConfig
+from schemas.run import PatchConfig, RunConfig
 
 
 @task(retries=1, task_run_name="extract-patches")
-def extract_task(store_path: str, config: RunConfig, out_path: str) -> dict:
-    return extract_store(DatasetStore(store_path), config.patches, out_path,
-                         on_item=lambda done, total: progress.emit("patches", done, total))
+def extract_task(store_path: str, cfg: PatchConfig, out_path: str, scenes: list[str] | None = None) -> str:
+    """The step ``extract`` of ``pipeline.flows.compose`` as a task."""
+    return SERIAL.extract(store_path, cfg, out_path, scenes)
 
 
 @flow(name="extract-patches", task_runner=task_runner())
@@ -24,5 +22,5 @@ def extract_patches(config: RunConfig, store_path: str | None = None, out_path: 
     the same items with the same settings is kept); returns the patch store path."""
     paths = RunPaths.of(config)
     out = out_path or paths.patches
-    extract_task.submit(store_path or paths.store, config, out).result()
+    extract_task.submit(store_path or paths.store, config.patches, out).result()
     return out

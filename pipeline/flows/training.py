@@ -9,28 +9,25 @@ from pathlib import Path
 from prefect import flow, task
 
 from pipeline.catalog import newest_complete_dataset
-from pipeline.core import progress
+from pipeline.flows.compose import SERIAL
 from pipeline.flows.patches import extract_patches
 from pipeline.flows.scaling import gpu_slot
 from pipeline.paths import RunPaths
 from pipeline.store import DatasetStore
-from pipeline.train.checkpoint import read_checkpoint
 from pipeline.train.device import resolve_device
-from pipeline.train.loop import train
+from pipeline.train.validate import Validation
 from schemas.run import RunConfig, TrainingConfig
 
 log = logging.getLogger(__name__)
 
 
-@task(task_run_name="train")
-def train_task(patch_store: str, cfg: TrainingConfig, out_dir: str, validation_store: str | None) -> str:
+@task(task_run_name="{name}")
+def train_task(patch_store: str, cfg: TrainingConfig, out_dir: str, name: str = "train",
+               validation: Validation = None) -> str:
+    """The step ``train`` of ``pipeline.flows.compose`` as a task named ``name`` (its progress
+    too); on CUDA it holds a ``gpu`` slot."""
     with gpu_slot(resolve_device(cfg.device).type == "cuda"):
-        model = train(patch_store, cfg, out_dir, validation=validation_store,
-                      progress=lambda step, _loss: progress.emit("train", step, cfg.total_steps))
-    extra = read_checkpoint(model)["extra"]
-    if extra.get("stopped_by") not in (None, "steps"):  # the bar's last line says why it stopped short
-        progress.emit(f"train (stopped by {extra['stopped_by'].replace('_', ' ')})", extra["steps"], cfg.total_steps)
-    return model
+        return SERIAL.train(patch_store, cfg, out_dir, name, validation)
 
 
 def validation_store(store_path: str) -> str | None:
@@ -51,7 +48,7 @@ def train_model(config: RunConfig, patch_store: str | None = None, store_path: s
     the run's model (the best validated one)."""
     paths = RunPaths.of(config)
     return train_task(patch_store or paths.patches, config.training, paths.model_dir,
-                      validation_store(store_path or paths.store))
+                      validation=validation_store(store_path or paths.store))
 
 
 @flow(name="scheduled-training")

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 import zarr
@@ -167,20 +167,23 @@ def extract_patches(items: Iterable[Item], cfg: PatchConfig, out_path: str, sour
     return {**stats, "path": out_path}
 
 
-def store_source(store: DatasetStore) -> dict:
-    """What a patch store of ``store``'s training items depends on: the store's render
-    fingerprint, its spaces' fingerprints and the training items it holds."""
+def store_source(store: DatasetStore, scenes: Sequence[str] | None = None) -> dict:
+    """What a patch store of ``store``'s training items (of ``scenes`` only, unless None) depends
+    on: the store's render fingerprint, its spaces' fingerprints and those training items."""
+    items = store.complete_items("train")
+    if scenes is not None:
+        items = [i for i in items if store.item_attrs(i).get("scene") in set(scenes)]
     return {"render_fingerprint": store.attrs.get("fingerprint"),
-            "spaces": [s.get("fingerprint") for s in store.attrs.get("spaces", [])],
-            "items": store.complete_items("train")}
+            "spaces": [s.get("fingerprint") for s in store.attrs.get("spaces", [])], "items": items}
 
 
 def extract_store(store: DatasetStore, cfg: PatchConfig, out_path: str,
-                  on_item: Callable[[int, int], None] | None = None) -> dict:
-    """The patch store of ``store``'s training items at ``out_path``: reused as it is when it was
-    extracted from the same items with the same settings (stats get ``reused: True``), else
-    written afresh (``on_item(done, total)`` after each item)."""
-    source = store_source(store)
+                  on_item: Callable[[int, int], None] | None = None, scenes: Sequence[str] | None = None) -> dict:
+    """The patch store of ``store``'s training items (of ``scenes`` only, unless None) at
+    ``out_path``: reused as it is when it was extracted from the same items with the same
+    settings (stats get ``reused: True``), else written afresh (``on_item(done, total)`` after
+    each item)."""
+    source = store_source(store, scenes)
     try:
         attrs = dict(zarr.open_group(out_path, mode="r").attrs)
     except (FileNotFoundError, zarr.errors.GroupNotFoundError, ValueError):

@@ -3,7 +3,7 @@
 Both compare ``tonemap``ped images (the evaluation's clip(x, 0, 1)^(1/2.2), floored at
 ``TONEMAP_FLOOR`` to keep its gradient finite) with an 11 x 11 Gaussian window of sigma 1.5,
 K1 = 0.01, K2 = 0.03 and data range 1. ``ssim`` averages over the pixels whose window lies inside
-the image, which equals ``pipeline.evaluate.metrics.ssim`` (needs H, W >= 11). ``ms_ssim``
+the image, which equals ``pipeline.score.metrics.ssim`` (needs H, W >= 11). ``ms_ssim``
 (Wang et al. 2003) pads by reflection so any size works, and combines ``MS_WEIGHTS`` scales
 (the KPCN thesis, Vogels 2016, uses 3), halving the resolution by 2x2 averaging between them.
 """

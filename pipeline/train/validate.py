@@ -1,24 +1,20 @@
-"""Validation on held-out items during training: whole images at every total spp.
-
-Scores are means over items x total spp, in float64: relMSE and MAPE on linear values (``loss``)
-and SSIM on tone-mapped values (``ssim.ssim``: the evaluation's SSIM, but for the tone map's
-floor of 1e-4 in near-black pixels).
+"""Validation on held-out items during training: whole images at every total spp, scored by
+``pipeline.score`` as the evaluation scores (untrimmed): relMSE and MAPE on linear values, SSIM
+on tone-mapped values; means over items x total spp.
 """
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
 
-import numpy as np
-import torch
-
+from pipeline.score.aggregate import mean
+from pipeline.score.loop import score
+from pipeline.score.method import Method
 from pipeline.store import DatasetStore, Item
 from pipeline.train.checkpoint import Denoiser
-from pipeline.train.loss import mape, relmse
-from pipeline.train.ssim import ssim
 
 Validation = Sequence[Item] | str | os.PathLike | None
-METRICS = {"relmse": relmse, "mape": mape, "ssim": ssim}
+METRICS = ("relmse", "mape", "ssim")
 
 
 def validation_items(source: Validation) -> list[Item]:
@@ -37,17 +33,7 @@ def validation_items(source: Validation) -> list[Item]:
     return list(source)
 
 
-def _image(img: np.ndarray) -> torch.Tensor:
-    return torch.from_numpy(np.asarray(img, dtype=np.float64)).permute(2, 0, 1)[None]
-
-
 def validate(denoiser: Denoiser, items: Sequence[Item]) -> dict[str, float]:
     """{'relmse', 'mape', 'ssim'}: means over every item and total spp."""
-    scores: dict[str, list[float]] = {name: [] for name in METRICS}
-    for item in items:
-        reference = _image(item.reference)
-        for spp in item.total_spps:
-            out = _image(denoiser.denoise(item.buffers(spp)))
-            for name, metric in METRICS.items():
-                scores[name].append(float(metric(out, reference)))
-    return {k: float(np.mean(v)) for k, v in scores.items()}
+    rows = score([Method("model", denoiser.denoise)], items, metrics=METRICS)
+    return {name: mean(rows, name) for name in METRICS}

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from pipeline.evaluate.methods import noisy
 from pipeline.store.item import FEATURE_CHANNELS, Item
 from schemas.run import PatchConfig, TrainingConfig
 
@@ -13,6 +14,8 @@ from schemas.run import PatchConfig, TrainingConfig
 TINY_TRAINING = TrainingConfig(kernel_size=3, blocks=1, channels=8, steps=20, batch_size=4, device="cpu", seed=0)
 
 
+#: The noisy input, as the registry builds it.
+NOISY = noisy("noisy")
 #: Total spp the synthetic items' references claim (their noise floor scales with it).
 REFERENCE_SPP = 1024
 
@@ -78,10 +81,10 @@ def tiny_store_patches(tiny_store, tmp_path_factory) -> str:
 
 @pytest.fixture(scope="package")
 def store_report(tiny_store, tiny_store_patches, tmp_path_factory) -> tuple[str, str]:
-    """(html, json) of ``prepare_and_evaluate`` on the tiny store: the run's model, every method
-    (NFOR included), the held-out scene, the stability suite and a two-model size sweep; timed
-    at 64 x 64."""
-    from pipeline.evaluate.stage import prepare_and_evaluate
+    """(html, json) of the evaluation (``pipeline.flows.compose.evaluate_run``, its steps in this
+    process) on the tiny store: the run's model, every method (NFOR included), the held-out
+    scene, the stability suite and a two-model size sweep; timed at 64 x 64."""
+    from pipeline.flows.compose import evaluate_run
     from pipeline.train.loop import train
     from schemas.run import EvaluationConfig, ModelSweepConfig
 
@@ -89,5 +92,4 @@ def store_report(tiny_store, tiny_store_patches, tmp_path_factory) -> tuple[str,
     model = train(tiny_store_patches, TINY_TRAINING, str(out / "model"))
     cfg = EvaluationConfig(methods=["*"], timing_repeats=1, timing_size=64, model_sweep=ModelSweepConfig(
         enabled=True, blocks=[1], channels=[4, 8], kernel_sizes=[3], steps=10))
-    return prepare_and_evaluate(tiny_store, model, cfg, str(out / "report"), patch_store=tiny_store_patches,
-                                training=TINY_TRAINING)
+    return evaluate_run(tiny_store, model, cfg, str(out / "report"), TINY_TRAINING, tiny_store_patches)

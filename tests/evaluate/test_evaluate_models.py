@@ -22,25 +22,26 @@ def test_model_entry_and_kernel_split(synthetic_patches, held_out, tmp_path):
     assert entry.info.params == cost.params > 0 and entry.info.flops_per_mpx == cost.flops_per_mpx > 0
     buffers, ref = held_out.buffers(4), held_out.reference
     out = entry.method.fn(buffers)
-    split = entry.split(buffers, ref)
+    kernels = entry.method.split
+    split = kernels(buffers, ref)
     np.testing.assert_allclose(split.output, out, rtol=1e-6, atol=1e-7)
     # the kernels are linear in what they filter: on the noisy colour they give the output back,
     # on a constant image (softmax kernels sum to 1) that constant: no bias
-    np.testing.assert_allclose(entry.split(buffers, buffers["color"]).filtered_reference, out, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(kernels(buffers, buffers["color"]).filtered_reference, out, rtol=1e-4, atol=1e-5)
     flat = np.full_like(ref, 0.7)
-    np.testing.assert_allclose(entry.split(buffers, flat).filtered_reference, flat, rtol=1e-5)
+    np.testing.assert_allclose(kernels(buffers, flat).filtered_reference, flat, rtol=1e-5)
     assert not np.allclose(split.filtered_reference, ref)  # a real image is blurred: bias
 
 
 def test_kernel_split_is_none_for_a_factorised_model(synthetic_patches, held_out, tmp_path):
     cfg = TINY_TRAINING.model_copy(update={"factorize": True, "steps": 2})
     entry = model_entry(ModelSpec(name="fact", path=train(synthetic_patches, cfg, str(tmp_path / "f"))))
-    assert entry.split(held_out.buffers(4), held_out.reference) is None
+    assert entry.method.split(held_out.buffers(4), held_out.reference) is None
 
 
 def test_a_model_its_time_budget_stopped_is_flagged_in_the_report(synthetic_patches, store_report, tmp_path):
     from pipeline.evaluate.catalog import model_entry
-    from pipeline.evaluate.summary import headline_markdown
+    from pipeline.report.summary import headline_markdown
     from pipeline.train.loop import train
     from schemas.report import EvaluationReport
     from schemas.run import ModelSpec

@@ -2,8 +2,10 @@ import numpy as np
 import pyoidn
 import pytest
 
-from pipeline.evaluate.metrics import relmse
-from pipeline.evaluate.oidn import AUX_MODES, QUALITIES, oidn_denoise, oidn_methods, run_filter
+from pipeline.evaluate.catalog import builtin_entry
+from pipeline.evaluate.names import BUILTINS
+from pipeline.evaluate.oidn import AUX_MODES, QUALITIES, oidn_denoise, run_filter
+from pipeline.score.metrics import relmse
 from tests.synthetic import synthetic_item
 
 
@@ -15,10 +17,11 @@ def item():
 def test_every_oidn_variant_denoises_without_touching_its_inputs(item):
     buffers = item.buffers(4)
     before = {k: v.copy() for k, v in buffers.items()}
-    names = [m.name for m in oidn_methods()]
+    methods = [builtin_entry(b, threads=1).method for b in BUILTINS if b.family == "oidn"]
+    names = [m.name for m in methods]
     assert names == [f"oidn-{q}-{a}" for q in QUALITIES for a in AUX_MODES] and len(names) == 9
     noisy = relmse(buffers["color"], item.reference)
-    for method in oidn_methods(threads=1):
+    for method in methods:
         out = method.fn(buffers)
         assert out.shape == (32, 40, 3) and out.dtype == np.float32 and np.isfinite(out).all()
         assert relmse(out, item.reference) < 0.5 * noisy, method.name

@@ -4,15 +4,16 @@ import numpy as np
 import pytest
 
 from pipeline.evaluate.catalog import Entry, available, select
-from pipeline.evaluate.floor import noise_floor
 from pipeline.evaluate.identical import IdenticalOutputs
-from pipeline.evaluate.methods import NOISY, Method
-from pipeline.evaluate.metrics import relative_squared_error, relmse
 from pipeline.evaluate.names import BUILTIN_METHODS, registered_names, select_names
-from pipeline.evaluate.run import KernelSplit, aggregate, evaluate, interval
+from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.timing import tiled_item, time_method
+from pipeline.score.aggregate import aggregate, interval
+from pipeline.score.floor import noise_floor
+from pipeline.score.method import KernelSplit, Method
+from pipeline.score.metrics import relative_squared_error, relmse
 from schemas.report import ALL_SCENES, MethodInfo
-from tests.evaluate.conftest import synthetic_item
+from tests.evaluate.conftest import NOISY, synthetic_item
 
 
 def _box_blur(buffers):
@@ -50,7 +51,9 @@ def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):
     assert noisy[2] > noisy[4] > noisy[8]
     assert all(r.nonfinite_items == 0 for r in rows)
     assert [(s.item, s.spp) for s in strips] == [(0, 2), (0, 4), (0, 8)]
-    assert list(strips[0].outputs) == ["noisy", "blur"] and strips[0].relmse["blur"] < strips[0].relmse["noisy"]
+    assert list(strips[0].outputs) == ["noisy", "blur"]
+    first = {r.method: r.relmse for r in per_item if r.item == 0 and r.spp == 2}
+    assert relmse(strips[0].outputs["blur"], items[0].reference) == first["blur"] < first["noisy"]
 
 
 def test_differences_below_the_noise_floor_are_not_significant(items):
@@ -97,7 +100,8 @@ def test_evaluate_reports_every_metric_trimmed_and_the_kernel_split(items):
     def split(buffers, reference):  # a "kernel predictor" whose kernels are the 3x3 box
         return KernelSplit(output=_box_blur(buffers), filtered_reference=_box_blur({"color": reference}))
 
-    per_item, _ = evaluate(items[:1], [NOISY, BLUR], spps=[4], trim=0.01, splits={"blur": split})
+    kernels = Method("blur", _box_blur, split=split)
+    per_item, _ = evaluate(items[:1], [NOISY, kernels], spps=[4], trim=0.01)
     noisy, blur = aggregate(per_item, _floors(items[:1]), {})
     item = items[0]
     x, y = item.buffers(4)["color"], item.reference

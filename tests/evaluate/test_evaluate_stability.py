@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
 
-from pipeline.evaluate.methods import NOISY, Method, split_halves
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import CORRUPTIONS, nearest_spp, stress_cases
+from pipeline.score.method import Method, split_halves
+from tests.evaluate.conftest import NOISY
 from tests.synthetic import synthetic_item
 
 #: A method that reads the half buffers (like NFOR): their mean.

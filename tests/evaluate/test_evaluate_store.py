@@ -3,13 +3,14 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.methods import NOISY
-from pipeline.evaluate.run import aggregate, evaluate
+from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.stress import CORRUPTIONS
-from pipeline.evaluate.summary import headline_markdown
+from pipeline.report.summary import headline_markdown
+from pipeline.score.aggregate import aggregate
+from pipeline.score.floor import noise_floor
 from pipeline.store import DatasetStore
 from schemas.report import EvaluationReport
+from tests.evaluate.conftest import NOISY
 
 pytestmark = pytest.mark.pipeline_data
 

@@ -4,8 +4,9 @@ import json
 import pytest
 
 from pipeline.dataset import build_dataset
-from pipeline.evaluate.results_page import write_results_page
-from pipeline.evaluate.study import ablation, leave_one_out, run_study
+from pipeline.evaluate.study import ablation, leave_one_out
+from pipeline.flows.compose import run_study
+from pipeline.report.results_page import write_results_page
 from pipeline.store import DatasetStore
 from schemas.io import load
 from schemas.render import ReferenceSettings, RenderSettings

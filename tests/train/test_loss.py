@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.evaluate.metrics import ssim as metric_ssim
+from pipeline.score.metrics import ssim as metric_ssim
 from pipeline.train.loss import LOSSES, l1, mape, mse, relmse
 from pipeline.train.ssim import ms_ssim, ssim
 

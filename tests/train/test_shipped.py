@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from pipeline.dataset.plan import render_fingerprint, space_records
-from pipeline.evaluate.metrics import relmse
+from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.preprocess import FEATURE_SETS

@@ -16,9 +16,9 @@ import html
 from pathlib import Path
 
 from pipeline.core import atomic
-from pipeline.evaluate.charts import figure_uri, trend_figure
-from pipeline.evaluate.report import HTML_NAME
-from pipeline.evaluate.summary import denoiser_cells, summary_rows
+from pipeline.report.charts import figure_uri, trend_figure
+from pipeline.report.page import HTML_NAME
+from pipeline.report.summary import denoiser_cells, summary_rows
 from schemas.report import EvaluationReport, History, Night, NightSummary
 
 HISTORY_NAME = "history.json"

@@ -2,18 +2,20 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from pipeline.evaluate.charts import (
+from pipeline.evaluate.run import evaluate
+from pipeline.report.charts import (
     error_spp_figure,
     method_styles,
     pareto_front,
     speed_accuracy_figure,
     trend_figure,
 )
-from pipeline.evaluate.crops import error_map, worst_window
-from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.methods import NOISY, Method
-from pipeline.evaluate.run import aggregate, evaluate
+from pipeline.report.crops import error_map, worst_window
+from pipeline.score.aggregate import aggregate
+from pipeline.score.floor import noise_floor
+from pipeline.score.method import Method
 from schemas.report import MethodInfo, Night, NightSummary
+from tests.evaluate.conftest import NOISY
 
 
 def test_pareto_front_lower_and_higher_is_better():

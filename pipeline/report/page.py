@@ -4,6 +4,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +12,9 @@ from PIL import Image
 
 from pipeline.core import atomic
 from pipeline.core.tonemap import to_srgb8
-from pipeline.evaluate.charts import error_spp_figure, figure_uri, method_styles, speed_accuracy_figure
-from pipeline.evaluate.crops import ERROR_MAP_RANGE, error_map, worst_window
-from pipeline.evaluate.metrics import relmse
-from pipeline.evaluate.run import Strip, finite
-from pipeline.evaluate.summary import (
+from pipeline.report.charts import error_spp_figure, figure_uri, method_styles, speed_accuracy_figure
+from pipeline.report.crops import ERROR_MAP_RANGE, error_map, worst_window
+from pipeline.report.summary import (
     format_best,
     format_cell,
     headline,
@@ -23,8 +22,25 @@ from pipeline.evaluate.summary import (
     summary_rows,
     verdict_counts,
 )
+from pipeline.score.method import finite
+from pipeline.score.metrics import relmse
 from schemas.report import ALL_SCENES, VERDICTS, EvaluationReport, MethodInfo, ResultRow, StabilityRow
 from schemas.run import EvaluationConfig
+
+
+@dataclass
+class Strip:
+    """One item at one total spp, for the report's crops. ``outputs``: method name -> (H, W, 3)
+    raw output (non-finite values kept), in method order; ``reference``: (H, W, 3). All linear
+    HDR."""
+
+    item: int
+    scene: str
+    held_out: bool
+    spp: int
+    outputs: dict[str, np.ndarray]
+    reference: np.ndarray
+
 
 HTML_NAME = "report.html"
 JSON_NAME = "report.json"

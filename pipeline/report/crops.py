@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib import colormaps
 
-from pipeline.evaluate.metrics import EPS
+from pipeline.score.metrics import EPS
 
 
 def worst_window(noisy: np.ndarray, reference: np.ndarray, size: int) -> tuple[int, int, int, int]:

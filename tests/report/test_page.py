@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.history import append_night, load_history
-from pipeline.evaluate.methods import NOISY, Method
-from pipeline.evaluate.report import write_report
-from pipeline.evaluate.run import aggregate, evaluate
-from pipeline.evaluate.summary import headline_markdown
+from pipeline.evaluate.run import evaluate
+from pipeline.report.history import append_night, load_history
+from pipeline.report.page import write_report
+from pipeline.report.summary import headline_markdown
+from pipeline.score.aggregate import aggregate
+from pipeline.score.floor import noise_floor
+from pipeline.score.method import Method
 from schemas.report import (
     EvaluationReport,
     ItemInfo,
@@ -22,6 +23,7 @@ from schemas.report import (
     StressCaseInfo,
     TimingSettings,
 )
+from tests.evaluate.conftest import NOISY
 
 
 def _broken(buffers):

@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullLocator
 
-from pipeline.evaluate.summary import summary_rows
+from pipeline.report.summary import summary_rows
 from schemas.report import ALL_SCENES, MethodInfo, Night, ResultRow
 
 #: (ResultRow field, axis label, higher is better) of the accuracy-against-speed panels.

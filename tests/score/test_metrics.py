@@ -3,7 +3,7 @@ import pytest
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 from pipeline.core.tonemap import metric_tonemap, to_srgb8
-from pipeline.evaluate.metrics import PSNR_CAP_DB, flip, flip_map, mape, mse, psnr, relmse, ssim, trimmed_mean
+from pipeline.score.metrics import PSNR_CAP_DB, flip, flip_map, mape, mse, psnr, relmse, ssim, trimmed_mean
 from schemas.run import FlipConfig
 
 

@@ -1,4 +1,4 @@
-"""Image quality metrics of a test image ``x`` against a reference ``y``.
+"""Image quality metrics of a test image ``x`` against a reference ``y``, by name in ``METRICS``.
 
 Inputs are (H, W, 3) linear HDR arrays (any float dtype; computed in float64), same shape. Every
 metric is a per-pixel map (the channels averaged) reduced by ``trimmed_mean``: with ``trim`` = t
@@ -20,7 +20,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
 from types import ModuleType
 
 import numpy as np
@@ -137,17 +137,18 @@ def flip(x: np.ndarray, y: np.ndarray, cfg: FlipConfig, trim: float = 0.0) -> fl
     return trimmed_mean(flip_map(x, y, cfg), trim)
 
 
-@dataclass(frozen=True)
-class Scores:
-    relmse: float
-    mse: float
-    mape: float
-    ssim: float
-    psnr: float
-    flip: float
+#: Every metric by name: ``fn(x, y, trim, flip)`` -> the metric of finite ``x`` against ``y``.
+METRICS: dict[str, Callable[[np.ndarray, np.ndarray, float, FlipConfig], float]] = {
+    "relmse": lambda x, y, trim, _: relmse(x, y, trim),
+    "mse": lambda x, y, trim, _: mse(x, y, trim),
+    "mape": lambda x, y, trim, _: mape(x, y, trim),
+    "ssim": lambda x, y, trim, _: ssim(x, y, trim),
+    "psnr": lambda x, y, trim, _: psnr(x, y, trim),
+    "flip": lambda x, y, trim, cfg: flip(x, y, cfg, trim),
+}
 
 
-def score(x: np.ndarray, y: np.ndarray, cfg: FlipConfig, trim: float) -> Scores:
-    """Every metric of finite ``x`` against ``y``, each trimmed by ``trim``."""
-    return Scores(relmse=relmse(x, y, trim), mse=mse(x, y, trim), mape=mape(x, y, trim), ssim=ssim(x, y, trim),
-                  psnr=psnr(x, y, trim), flip=flip(x, y, cfg, trim))
+def measure(x: np.ndarray, y: np.ndarray, names: Iterable[str], trim: float = 0.0,
+            flip_cfg: FlipConfig = FlipConfig()) -> dict[str, float]:
+    """The metrics ``names`` (keys of ``METRICS``) of finite ``x`` against ``y``, each trimmed by ``trim``."""
+    return {name: METRICS[name](x, y, trim, flip_cfg) for name in names}
