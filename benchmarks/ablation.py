@@ -2,11 +2,12 @@
 MSE loss (the seed's §7.3-7.5 comparisons), each a short seeded CPU run, two seeds.
 
 Data: runs/quickstart/dataset.zarr when present, else a small store rendered from
-configs/quickstart.yaml shrunk (32 x 32, 4 training and 2 validation items). Patches come from the
-training items (default ``PatchConfig``, importance sampled); every configuration changes one
-thing from the base (the default ``TrainingConfig``; with --quick a smaller one, ``QUICK_BASE``)
-and is scored on the validation items at every total spp (``pipeline.train.validate``).
-Spread = half the range over the seeds.
+configs/quickstart.yaml shrunk (32 x 32, 4 training, 2 validation and 2 test items). It is a
+study (``pipeline.evaluate.study.ablation``, run by ``pipeline.flows.compose.run_study`` as `mcdp
+study ablation` runs it): patches from the training items (importance sampled), every
+configuration changing one thing from the base (the default ``TrainingConfig``; with --quick a
+smaller one, ``QUICK_BASE``), validated on the validation items and scored on the test items at
+every total spp, untrimmed. Spread = half the range over the seeds.
 
     .venv/bin/python benchmarks/ablation.py [--quick] [--steps N]
 Last stdout line: {"configs": {name: {"relmse", "ssim", "relmse_mean", ...}}, "noisy", ...}.
@@ -40,15 +41,16 @@ def _store(tmp: str) -> str:
     """The quickstart store, or a small one rendered into ``tmp``."""
     if QUICKSTART_STORE.exists():
         return str(QUICKSTART_STORE)
-    from pipeline.dataset import build_dataset
+    from pipeline.flows.compose import SERIAL
     from schemas.io import load
 
     cfg = load(REPO / "configs" / "quickstart.yaml").dataset
     cfg.render.width = cfg.render.height = 32
     cfg.render.spp_ladder = [1, 2, 4, 8]
     cfg.render.reference_spp = 256
-    cfg.train_count, cfg.validation_count = 4, 2
-    return build_dataset(f"{tmp}/dataset.zarr", cfg)
+    items = cfg.spaces[0]
+    items.train_count, items.validation_count, items.test_count = 4, 2, 2
+    return SERIAL.render(f"{tmp}/dataset.zarr", cfg, "item")
 
 
 def _spread(values: list[float]) -> float:
@@ -63,10 +65,12 @@ def main() -> None:
     steps = args.steps or (200 if args.quick else 600)
     base = {"device": "cpu", "steps": steps, "checkpoint_every": 0, **(QUICK_BASE if args.quick else {})}
 
-    from pipeline.patches.extract import extract_patches
-    from pipeline.score.metrics import relmse, ssim
+    from pipeline.evaluate.study import ablation
+    from pipeline.flows.compose import run_study
+    from pipeline.score.aggregate import mean
+    from pipeline.score.loop import score
+    from pipeline.score.method import Method
     from pipeline.store import DatasetStore
-    from pipeline.train.loop import train
     from schemas.run import PatchConfig, TrainingConfig
 
     start = time.perf_counter()
@@ -74,30 +78,24 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         store_path = _store(tmp)
         store = DatasetStore(store_path)
-        train_items = [store.read_item(i) for i in store.complete_items("train")]
-        val_items = [store.read_item(i) for i in store.complete_items("validation")]
-        side = min(train_items[0].reference.shape[:2])
-        patch_cfg = PatchConfig(size=min(32, side), per_item=16 if args.quick else 32)
-        patches = extract_patches(train_items, patch_cfg, f"{tmp}/patches.zarr")["path"]
-        noisy = {name: float(np.mean([metric(it.buffers(s)["color"], it.reference)
-                                      for it in val_items for s in it.total_spps]))
-                 for name, metric in (("relmse", relmse), ("ssim", ssim))}
-        for name, change in VARIANTS.items():
-            runs = []
-            for seed in SEEDS:
-                cfg = TrainingConfig(**{**base, "seed": seed, **change})
-                out = Path(tmp) / "runs" / f"{len(results)}-{seed}"
-                train(patches, cfg, str(out), validation=val_items)
-                runs.append(json.loads((out / "loss.json").read_text())["validations"][-1])
-            rel, ss = [r["relmse"] for r in runs], [r["ssim"] for r in runs]
+        test_items = [store.read_item(i) for i in store.complete_items("test")]
+        patch_cfg = PatchConfig(size=min(32, *store.attrs["resolution"]), per_item=16 if args.quick else 32)
+        rows = score([Method("noisy", lambda b: b["color"])], test_items, metrics=("relmse", "ssim"))
+        noisy = {m: mean(rows, m) for m in ("relmse", "ssim")}
+        runs = ablation(store, TrainingConfig(**base), patch_cfg, VARIANTS, seeds=len(SEEDS))
+        study = run_study(store_path, runs, f"{tmp}/study", trim=0.0, metrics=("relmse", "ssim"))
+        for name in VARIANTS:
+            done = [r for r in study if r.run.variant == name]
+            rel, ss = ([float(np.mean([v for by in r.scores[m].values() for v in by.values()])) for r in done]
+                       for m in ("relmse", "ssim"))
             results[name] = {"relmse": rel, "ssim": ss, "relmse_mean": float(np.mean(rel)),
                              "relmse_spread": _spread(rel), "ssim_mean": float(np.mean(ss)), "ssim_spread": _spread(ss)}
             print(f"  {name}: relMSE {results[name]['relmse_mean']:.4f}, SSIM {results[name]['ssim_mean']:.4f}",
                   file=sys.stderr)
     seconds = time.perf_counter() - start
-    print(f"{len(val_items)} validation items x {len(val_items[0].total_spps)} spp from {store_path}; "
+    print(f"{len(test_items)} test items x {len(test_items[0].total_spps)} spp from {store_path}; "
           f"{steps} steps per run, seeds {list(SEEDS)}, {seconds:.0f} s", file=sys.stderr)
-    print(f"{'configuration':<30} {'val relMSE':>18} {'val SSIM':>18}", file=sys.stderr)
+    print(f"{'configuration':<30} {'test relMSE':>18} {'test SSIM':>18}", file=sys.stderr)
     print(f"{'noisy input':<30} {noisy['relmse']:>18.4f} {noisy['ssim']:>18.4f}", file=sys.stderr)
     for name, r in results.items():
         print(f"{name:<30} {r['relmse_mean']:>10.4f} ± {r['relmse_spread']:<6.4f}"

@@ -1,11 +1,12 @@
 """Run configuration: dataset, patches, training and evaluation sections of one pipeline run."""
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
 from schemas.base import StrictModel
+from schemas.features import COLOR_FEATURES, FEATURE_SETS
 from schemas.render import RenderSettings
 from schemas.spec import PerturbationSpace
 
@@ -84,14 +85,22 @@ class PatchConfig(StrictModel):
 Loss = Literal["mse", "relmse", "l1", "mape", "ssim", "msssim"]
 #: Odd kernel sizes (an enum, so a form and the server-side JSON Schema refuse an even one).
 KernelSize = Literal[3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33, 35, 37, 39, 41]
-#: Network inputs: 'full', every pipeline buffer with its variance; 'albedo_normal', colour,
-#: albedo and normal only (what every renderer writes).
-FeatureSet = Literal["full", "albedo_normal"]
-#: Fields that define a network (its weights' shapes and meaning): a fine-tuned model takes
-#: them from the checkpoint it starts from.
-ARCHITECTURE_FIELDS = ("feature_set", "color_features", "normalization", "backbone", "block", "residual", "blocks",
-                       "repeats", "channels", "reconstruction", "kernel_size", "kernel_norm", "factorize",
-                       "albedo_kernel_size", "scales", "multiscale")
+#: Network inputs (``schemas.features.FEATURE_SETS``): 'full', every pipeline buffer with its
+#: variance; 'albedo_normal', colour, albedo and normal only (what every renderer writes).
+FeatureSet = Literal[tuple(FEATURE_SETS)]
+#: Colour encodings of the network input (``schemas.features.COLOR_FEATURES``).
+ColorFeatures = Literal[tuple(COLOR_FEATURES)]
+
+
+class _Architecture:
+    """Marks a ``TrainingConfig`` field that defines the network (its weights' shapes and
+    meaning): ``Annotated[type, ARCH]``; ``ARCHITECTURE_FIELDS`` is derived from the marks."""
+
+    def __repr__(self) -> str:
+        return "ARCH"
+
+
+ARCH = _Architecture()
 
 
 class TrainingConfig(StrictModel):
@@ -103,31 +112,36 @@ class TrainingConfig(StrictModel):
     init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
                                                     "weights and statistics are the start, its architecture the "
                                                     "network's; relative to the config file")
-    feature_set: FeatureSet = Field("full", description="inputs: every buffer with variances ('full'), or "
-                                                        "colour + albedo + normal ('albedo_normal')")
+    feature_set: Annotated[FeatureSet, ARCH] = Field(
+        "full", description="inputs: every buffer with variances ('full'), or colour + albedo + normal "
+                            "('albedo_normal')")
     validate_every: int = Field(0, ge=0, description="steps between validations (0: only at the end)")
     early_stopping_patience: int | None = Field(
         None, ge=1, description="stop after this many validations without a new best relMSE")
     time_budget_s: float | None = Field(None, gt=0, description="stop after this many seconds")
     device: Literal["auto", "cpu", "cuda"] = "auto"
     seed: int = Field(0, ge=0)
-    color_features: Literal["log", "gamma", "decomposed"] = Field(
+    color_features: Annotated[ColorFeatures, ARCH] = Field(
         "log", description="colour pre-processing: log(1+c), c^(1/2.2), or [clamp(c, 0, 1), log(max(c, 1))]")
-    normalization: Literal["standardize", "zca"] = Field("standardize", description="per-feature or ZCA whitening")
-    backbone: Literal["blocks", "unet"] = Field("blocks", description="m x n block network or OIDN-style U-Net")
-    block: Literal["basic", "bottleneck"] = Field(
+    normalization: Annotated[Literal["standardize", "zca"], ARCH] = Field(
+        "standardize", description="per-feature or ZCA whitening")
+    backbone: Annotated[Literal["blocks", "unet"], ARCH] = Field(
+        "blocks", description="m x n block network or OIDN-style U-Net")
+    block: Annotated[Literal["basic", "bottleneck"], ARCH] = Field(
         "basic", description="two 3x3 convs, or the KPCN thesis' C -> C/2 -> C/2 -> C/2 -> C block")
-    residual: bool = Field(True, description="blocks add their input to their output")
-    blocks: int = Field(2, ge=1, le=32, description="unique blocks per multi-block (n)")
-    repeats: int = Field(1, ge=1, le=16, description="passes through the multi-block, sharing weights (m)")
-    channels: int = Field(32, ge=4, le=512, description="features per pixel (U-Net: of its first level)")
-    reconstruction: Literal["kernel", "direct"] = "kernel"
-    kernel_size: KernelSize = 5
-    kernel_norm: Literal["softmax", "l2", "sum"] = "softmax"
-    factorize: bool = Field(False, description="denoise albedo and irradiance separately, multiply")
-    albedo_kernel_size: KernelSize = Field(5, description="kernel size for the albedo factor")
-    scales: int = Field(1, ge=1, le=4, description="image scales, each halving the resolution")
-    multiscale: Literal["sequential", "parallel"] = "sequential"
+    residual: Annotated[bool, ARCH] = Field(True, description="blocks add their input to their output")
+    blocks: Annotated[int, ARCH] = Field(2, ge=1, le=32, description="unique blocks per multi-block (n)")
+    repeats: Annotated[int, ARCH] = Field(
+        1, ge=1, le=16, description="passes through the multi-block, sharing weights (m)")
+    channels: Annotated[int, ARCH] = Field(
+        32, ge=4, le=512, description="features per pixel (U-Net: of its first level)")
+    reconstruction: Annotated[Literal["kernel", "direct"], ARCH] = "kernel"
+    kernel_size: Annotated[KernelSize, ARCH] = 5
+    kernel_norm: Annotated[Literal["softmax", "l2", "sum"], ARCH] = "softmax"
+    factorize: Annotated[bool, ARCH] = Field(False, description="denoise albedo and irradiance separately, multiply")
+    albedo_kernel_size: Annotated[KernelSize, ARCH] = Field(5, description="kernel size for the albedo factor")
+    scales: Annotated[int, ARCH] = Field(1, ge=1, le=4, description="image scales, each halving the resolution")
+    multiscale: Annotated[Literal["sequential", "parallel"], ARCH] = "sequential"
     loss: Loss = "mape"
     finetune_loss: Loss | None = Field(None, description="loss of a fine-tuning phase after pre-training")
     finetune_steps: int = Field(0, ge=0, le=10**7, description="steps of the fine-tuning phase (after ``steps``)")
@@ -155,6 +169,12 @@ class TrainingConfig(StrictModel):
     def total_steps(self) -> int:
         """Pre-training plus fine-tuning steps."""
         return self.steps + self.finetune_steps
+
+
+#: Fields that define a network (marked ``ARCH``): a fine-tuned model takes them from the
+#: checkpoint it starts from.
+ARCHITECTURE_FIELDS: tuple[str, ...] = tuple(name for name, f in TrainingConfig.model_fields.items()
+                                             if ARCH in f.metadata)
 
 
 class ModelSpec(StrictModel):

@@ -15,6 +15,7 @@ import typer
 from rich.table import Table
 
 from pipeline.paths import CONFIGS_DIR, MODELS_DIR, REPO
+from schemas.features import FEATURE_SETS
 from services.console import err, fail, load_run_config, say
 
 LIBRARY_CONFIG = CONFIGS_DIR / "library.yaml"
@@ -82,8 +83,8 @@ def register(app: typer.Typer) -> None:
 
     @group.command("retrain")
     def retrain(
-        feature_set: list[str] = typer.Option(["full", "albedo_normal"], "--feature-set",
-                                              help="feature set(s) to retrain (full, albedo_normal)"),
+        feature_set: list[str] = typer.Option(list(FEATURE_SETS), "--feature-set",
+                                              help=f"feature set(s) to retrain ({', '.join(FEATURE_SETS)})"),
         config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the library dataset"),
         out: Path = typer.Option(MODELS_DIR, "--out", help="where the checkpoints and cards go"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),

@@ -20,8 +20,9 @@ from pipeline.core.atomic import atomic_path
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import INPUT_BUFFERS, feature_layout, sanitize, to_tensors
+from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
 from pipeline.train.tiling import tiled
+from schemas.features import feature_layout
 from schemas.run import TrainingConfig
 
 #: 3: zero-padded convs (2 reflect-padded them: same weights, other outputs, so 2 is refused).

@@ -21,8 +21,9 @@ from torch import nn
 from pipeline.train.blocks import BlockStack, UNet
 from pipeline.train.filters import DOWN_RADIUS, downsample, upsample
 from pipeline.train.normalize import Normalizer
-from pipeline.train.preprocess import DEPTH_RADIUS, feature_layout, features, input_buffers
+from pipeline.train.preprocess import DEPTH_RADIUS, features, input_buffers
 from pipeline.train.reconstruct import Reconstruction
+from schemas.features import feature_layout
 from schemas.run import TrainingConfig
 
 Buffers = Mapping[str, torch.Tensor]

@@ -2,13 +2,12 @@
 predicting convolutional networks for denoising Monte Carlo renderings", ETH 2016).
 
 Raw buffers are linear HDR, name -> (H, W, C) or (N, H, W, C) float32 numpy; in torch they are
-(N, C, H, W). The ``feature_set`` says which buffers a network reads (``input_buffers``): 'full',
-every pipeline buffer with its variance; 'albedo_normal', colour, albedo and normal only (what
-every renderer can write). Features, in channel order (``feature_layout``): the colour (3 or 6,
-below), albedo (3), normal (3), and for 'full' also depth high-passed and made scale-free (1),
-visibility (1), relative variances var / (mean^2 + 1e-2) averaged over channels for colour,
-albedo and visibility (3), and the normal variance summed over XYZ (1; in [0, 1] for unit
-normals).
+(N, C, H, W). The ``feature_set`` (``schemas.features.FEATURE_SETS``) says which buffers a network
+reads and which features it computes, in channel order (``feature_layout``): the colour (3 or 6,
+below), then each auxiliary feature by its function in ``AUX``: albedo (3), normal (3), depth
+high-passed and made scale-free (1), visibility (1), relative variances var / (mean^2 + 1e-2)
+averaged over channels for colour, albedo and visibility (3), and the normal variance summed over
+XYZ (1; in [0, 1] for unit normals).
 
 Colour, by ``color_features``: ``log`` log(1 + c) (eq. 4.1); ``gamma`` c^(1/2.2) ("full colours");
 ``decomposed`` clamp(c, 0, 1) and log(max(c, 1)): the range up to the white point kept linear,
@@ -16,27 +15,16 @@ the bright peaks compressed (eq. 4.2, "decomposed colours").
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 import torch
 
 from pipeline.train.filters import gaussian_taps, separable
+from schemas.features import FEATURE_SETS
 
-#: Raw buffers the 'full' feature set reads (every pipeline buffer).
-INPUT_BUFFERS = ("color", "color_var", "albedo", "albedo_var", "normal", "normal_var", "depth", "visibility",
-                 "visibility_var")
-FEATURE_SETS: dict[str, tuple[str, ...]] = {"full": INPUT_BUFFERS, "albedo_normal": ("color", "albedo", "normal")}
-COLOR_FEATURES: dict[str, dict[str, int]] = {
-    "log": {"log_color": 3},
-    "gamma": {"gamma_color": 3},
-    "decomposed": {"color_low": 3, "color_high_log": 3},
-}
-AUX_FEATURES: dict[str, dict[str, int]] = {
-    "full": {"albedo": 3, "normal": 3, "depth_highpass": 1, "visibility": 1,
-             "color_relvar": 1, "albedo_relvar": 1, "visibility_relvar": 1, "normal_var": 1},
-    "albedo_normal": {"albedo": 3, "normal": 3},
-}
+#: Every raw buffer a network may read (those of the richest feature set).
+INPUT_BUFFERS = FEATURE_SETS["full"].buffers
 REL_EPS = 1e-2
 DEPTH_SIGMA, DEPTH_RADIUS = 2.0, 6
 DEPTH_EPS = 1e-3
@@ -45,12 +33,7 @@ GAMMA = 2.2
 
 def input_buffers(feature_set: str = "full") -> tuple[str, ...]:
     """The raw buffers a network of ``feature_set`` reads."""
-    return FEATURE_SETS[feature_set]
-
-
-def feature_layout(color_features: str, feature_set: str = "full") -> dict[str, int]:
-    """Feature name -> channels, in network-input order."""
-    return {**COLOR_FEATURES[color_features], **AUX_FEATURES[feature_set]}
+    return FEATURE_SETS[feature_set].buffers
 
 
 def to_tensors(buffers: Mapping[str, np.ndarray], names: Iterable[str],
@@ -105,25 +88,31 @@ def _relvar(var: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
     return rel if rel.shape[1] == 1 else rel.mean(dim=1, keepdim=True)
 
 
-def features(b: Mapping[str, torch.Tensor], color_features: str = "log", feature_set: str = "full") -> torch.Tensor:
-    """Unnormalised features (N, F, H, W), F = sum(feature_layout(color_features,
-    feature_set).values()), from finite (N, C, H, W) buffers. Depth becomes
-    tanh((d - G(d)) / (G(d) + eps)), G a Gaussian of sigma 2 px (the thesis' eq. 4.3): relative
-    depth discontinuities, independent of scene scale. Every feature reads at most
-    ``DEPTH_RADIUS`` pixels away."""
-    if feature_set == "albedo_normal":
-        return torch.cat([*_color(b["color"], color_features), b["albedo"], b["normal"]], dim=1)
+def _depth_highpass(b: Mapping[str, torch.Tensor]) -> torch.Tensor:
+    """tanh((d - G(d)) / (G(d) + eps)), G a Gaussian of sigma 2 px (the thesis' eq. 4.3):
+    relative depth discontinuities, independent of scene scale."""
     depth = b["depth"]
     smooth = separable(depth, gaussian_taps(DEPTH_SIGMA, DEPTH_RADIUS, depth))
-    parts = [
-        *_color(b["color"], color_features),
-        b["albedo"],
-        b["normal"],
-        torch.tanh_((depth - smooth).div_(smooth.abs().add_(DEPTH_EPS))),
-        b["visibility"],
-        _relvar(b["color_var"], b["color"]),
-        _relvar(b["albedo_var"], b["albedo"]),
-        _relvar(b["visibility_var"], b["visibility"]),
-        b["normal_var"].clamp_min(0).sum(dim=1, keepdim=True),
-    ]
-    return torch.cat(parts, dim=1)
+    return torch.tanh_((depth - smooth).div_(smooth.abs().add_(DEPTH_EPS)))
+
+
+#: Auxiliary feature name (``schemas.features.FeatureSet.aux``) -> how it is computed from the
+#: buffers, (N, C, H, W) each.
+AUX: dict[str, Callable[[Mapping[str, torch.Tensor]], torch.Tensor]] = {
+    "albedo": lambda b: b["albedo"],
+    "normal": lambda b: b["normal"],
+    "depth_highpass": _depth_highpass,
+    "visibility": lambda b: b["visibility"],
+    "color_relvar": lambda b: _relvar(b["color_var"], b["color"]),
+    "albedo_relvar": lambda b: _relvar(b["albedo_var"], b["albedo"]),
+    "visibility_relvar": lambda b: _relvar(b["visibility_var"], b["visibility"]),
+    "normal_var": lambda b: b["normal_var"].clamp_min(0).sum(dim=1, keepdim=True),
+}
+
+
+def features(b: Mapping[str, torch.Tensor], color_features: str = "log", feature_set: str = "full") -> torch.Tensor:
+    """Unnormalised features (N, F, H, W), F = sum(``schemas.features.feature_layout``(color_features,
+    feature_set).values()), from finite (N, C, H, W) buffers, in that layout's order. Every
+    feature reads at most ``DEPTH_RADIUS`` pixels away."""
+    aux = [AUX[name](b) for name in FEATURE_SETS[feature_set].aux]
+    return torch.cat([*_color(b["color"], color_features), *aux], dim=1)

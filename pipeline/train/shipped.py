@@ -7,10 +7,11 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from pipeline.paths import MODELS_DIR
-from pipeline.train.preprocess import FEATURE_SETS
+from schemas.features import FEATURE_SETS
 
-#: Feature set -> shipped checkpoint file, the richest first (the one chosen when both fit).
-SHIPPED: dict[str, str] = {"full": "library-full.pt", "albedo_normal": "library-albedo-normal.pt"}
+#: Feature set -> shipped checkpoint file (``library-NAME.pt``, '_' as '-'), the richest first
+#: (the one chosen when several fit).
+SHIPPED: dict[str, str] = {fs: f"library-{fs.replace('_', '-')}.pt" for fs in FEATURE_SETS}
 
 
 def shipped_model(feature_set: str) -> Path:
@@ -21,12 +22,12 @@ def shipped_model(feature_set: str) -> Path:
 def feature_set_for(layers: Iterable[str]) -> str | None:
     """The richest feature set whose buffers are all among ``layers`` (None when none is)."""
     have = set(layers)
-    return next((fs for fs in SHIPPED if set(FEATURE_SETS[fs]) <= have), None)
+    return next((fs for fs in SHIPPED if set(FEATURE_SETS[fs].buffers) <= have), None)
 
 
 def needed_layers() -> str:
     """What ``mcdp denoise`` needs, in words: one line per feature set."""
-    return "; or ".join(f"{', '.join(FEATURE_SETS[fs])} ({fs})" for fs in reversed(list(SHIPPED)))
+    return "; or ".join(f"{', '.join(FEATURE_SETS[fs].buffers)} ({fs})" for fs in reversed(list(SHIPPED)))
 
 
 def card_path(model: Path) -> Path:

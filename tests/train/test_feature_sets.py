@@ -5,8 +5,10 @@ import pytest
 
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import feature_layout, features, input_buffers
+from pipeline.train.preprocess import AUX, features, input_buffers
 from pipeline.train.shipped import feature_set_for
+from schemas.features import FEATURE_SETS, feature_layout
+from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig
 from tests.train.helpers import random_buffers
 
 
@@ -38,3 +40,31 @@ def test_the_richest_feature_set_that_fits_the_layers_is_chosen():
     assert feature_set_for(full) == "full"
     assert feature_set_for({"color", "albedo", "normal", "depth"}) == "albedo_normal"
     assert feature_set_for({"color", "albedo"}) is None
+
+
+@pytest.mark.parametrize("feature_set", list(FEATURE_SETS))
+def test_each_feature_set_computes_its_declared_channels_from_its_buffers(feature_set):
+    """The one table (``schemas.features``) is what preprocessing computes: every auxiliary
+    feature has its function and channel count, read from the set's buffers alone."""
+    spec = FEATURE_SETS[feature_set]
+    b = {k: v for k, v in random_buffers(1, 16, 16).items() if k in spec.buffers}
+    for name, channels in spec.aux.items():
+        assert AUX[name](b).shape == (1, channels, 16, 16), name
+    assert features(b, "log", feature_set).shape[1] == sum(feature_layout("log", feature_set).values())
+    assert input_buffers(feature_set) == spec.buffers
+
+
+def test_architecture_fields_are_the_ones_that_change_the_network():
+    """Derived from the fields' marks: each changes the network's weights or their meaning; no
+    other field does."""
+    base = TrainingConfig(device="cpu")
+    other = {"feature_set": "albedo_normal", "color_features": "decomposed", "normalization": "zca",
+             "backbone": "unet", "block": "bottleneck", "residual": False, "blocks": 3, "repeats": 2, "channels": 16,
+             "reconstruction": "direct", "kernel_size": 7, "kernel_norm": "l2", "factorize": True,
+             "albedo_kernel_size": 3, "scales": 2, "multiscale": "parallel"}
+    assert set(ARCHITECTURE_FIELDS) == set(other)
+    assert "steps" not in ARCHITECTURE_FIELDS and "learning_rate" not in ARCHITECTURE_FIELDS
+    shapes = {k: tuple(v.shape) for k, v in DenoisingNet(base).state_dict().items()}
+    for name in ("feature_set", "color_features", "blocks", "channels", "kernel_size", "scales", "factorize"):
+        net = DenoisingNet(base.model_copy(update={name: other[name]}))
+        assert {k: tuple(v.shape) for k, v in net.state_dict().items()} != shapes, name

@@ -3,16 +3,8 @@ import pytest
 import torch
 
 from pipeline.train.normalize import MIN_STD, Normalizer, moments
-from pipeline.train.preprocess import (
-    COLOR_FEATURES,
-    INPUT_BUFFERS,
-    decode_color,
-    encode_color,
-    feature_layout,
-    features,
-    sanitize,
-    to_tensors,
-)
+from pipeline.train.preprocess import INPUT_BUFFERS, decode_color, encode_color, features, sanitize, to_tensors
+from schemas.features import COLOR_FEATURES, feature_layout
 from tests.synthetic import synthetic_item
 
 

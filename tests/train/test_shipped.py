@@ -10,8 +10,8 @@ from pipeline.dataset.plan import render_fingerprint, space_records
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
-from pipeline.train.preprocess import FEATURE_SETS
 from pipeline.train.shipped import SHIPPED, feature_set_for, read_card, shipped_model
+from schemas.features import FEATURE_SETS
 from schemas.io import load, repo_path
 from schemas.run import RunConfig
 from tests.conftest import REPO
@@ -31,11 +31,11 @@ def test_each_shipped_model_matches_its_card(feature_set):
     assert card["data"]["render_fingerprint"] == render_fingerprint(library.dataset)
     assert card["steps"] > 0 and card["stopped_by"] in ("steps", "early_stopping")
     denoiser = load_denoiser(str(path))
-    assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set]
+    assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set].buffers
 
 
 def test_denoise_picks_the_richest_shipped_model_the_layers_allow():
-    full = FEATURE_SETS["full"]
+    full = FEATURE_SETS["full"].buffers
     assert feature_set_for([*full, "extra"]) == "full"
     assert feature_set_for([b for b in full if not b.startswith("visibility")]) == "albedo_normal"
     assert feature_set_for(["color", "color_var"]) is None
