@@ -1,7 +1,14 @@
-"""Render settings shared by every item of a dataset."""
+"""Render settings shared by every item of a dataset.
+
+Compatibility (docs/dataset-format.md, "Compatibility"): the render settings are versioned by
+their fields. A field added after stores existed is marked ``Since(version)`` and defaults to how
+those stores were rendered; at that default it stays out of the render fingerprint, so they keep
+theirs and stay resumable.
+"""
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Annotated, Literal
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
@@ -15,6 +22,14 @@ MAX_ITEM_SAMPLES = 2**36
 #: Render throughput used for the cost estimates in errors: llvm_ad_rgb on 2 CPU cores, all
 #: features (shared/notes/mitsuba-rendering.md section 7); a GPU is one to two orders faster.
 NOMINAL_SAMPLES_PER_S = 3e6
+
+
+@dataclass(frozen=True)
+class Since:
+    """Marks a render setting added in render-settings ``version`` (1: the first stores); stores
+    written before it were rendered as its default (``Annotated[type, Since(n)]``)."""
+
+    version: int
 
 
 def _cost(samples: float) -> str:
@@ -49,9 +64,9 @@ class ReferenceSettings(StrictModel):
     max_spp: int = Field(8192, ge=2, description=f"cap on an adaptive reference's total spp (at most "
                                                  f"{MAX_REFERENCE_SPP})")
     probe_resolution: int = Field(32, ge=8, le=1024, description="width in pixels of the spp probes")
-    nfor_spp_factor: int = Field(2, ge=1, le=16, description="NFOR-style references: spp as a multiple of the top "
-                                                            "rung's full spp (2, the thesis's, by default; "
-                                                            "benchmarks/references.py measures cost and error)")
+    nfor_spp_factor: Annotated[int, Since(2)] = Field(
+        2, ge=1, le=16, description="NFOR-style references: spp as a multiple of the top rung's full spp (2, the "
+                                    "thesis's, by default; benchmarks/references.py measures cost and error)")
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""

@@ -10,6 +10,9 @@ import hashlib
 import json
 from dataclasses import dataclass
 
+from pydantic import BaseModel
+
+from schemas.render import Since
 from schemas.run import SPLITS, DatasetConfig, Split
 from schemas.spec import PerturbationSpace
 
@@ -43,18 +46,22 @@ def space_fingerprint(space: PerturbationSpace) -> str:
     return _digest(space.model_dump(mode="json"))
 
 
-#: Render settings added after stores existed: (section, field) -> default. At its default such a
-#: field is left out of the fingerprint, so a store written before it was added stays resumable.
-ADDED_LATER = {("reference", "nfor_spp_factor"): 2}
+def _fingerprinted(settings: BaseModel, dump: dict) -> dict:
+    """``dump`` (of ``settings``) without the fields marked ``Since`` that are at their default,
+    at any depth (``schemas.render.Since``)."""
+    for name, field in type(settings).model_fields.items():
+        value = getattr(settings, name)
+        if isinstance(value, BaseModel):
+            _fingerprinted(value, dump[name])
+        elif any(isinstance(m, Since) for m in field.metadata) and value == field.default:
+            del dump[name]
+    return dump
 
 
 def render_fingerprint(cfg: DatasetConfig) -> str:
-    """Hash of the render settings: every item of a store shares them."""
-    dump = cfg.render.model_dump(mode="json")
-    for (section, name), default in ADDED_LATER.items():
-        if dump[section][name] == default:
-            del dump[section][name]
-    return _digest(dump)
+    """Hash of the render settings: every item of a store shares them. A setting added later
+    counts only away from its default, how the stores before it were rendered."""
+    return _digest(_fingerprinted(cfg.render, cfg.render.model_dump(mode="json")))
 
 
 def space_records(cfg: DatasetConfig) -> list[dict]:

@@ -119,8 +119,10 @@ class DatasetStore:
         if root_attrs.get("format") != FORMAT:
             raise StoreError(f"{self.path!r} is not an mcdp dataset store (attrs.format != {FORMAT!r})")
         if root_attrs.get("layout_version", 1) != LAYOUT_VERSION:
-            raise StoreError(f"{self.path!r} has item layout {root_attrs.get('layout_version', 1)}, "
-                             f"this code reads layout {LAYOUT_VERSION}; delete it and re-run the dataset")
+            raise StoreError(f"{self.path!r} has item layout {root_attrs.get('layout_version', 1)}, this code reads "
+                             f"layout {LAYOUT_VERSION} (docs/dataset-format.md, Compatibility); re-render it into a "
+                             "new store path: `python -m pipeline.dataset CONFIG NEW_STORE` (or `mcdp run CONFIG "
+                             "--until dataset` after moving it away)")
         self._root = zarr.open_group(self.path, mode="r+")
         self._fingerprint = root_attrs.get("fingerprint")
 

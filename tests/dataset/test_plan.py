@@ -1,13 +1,27 @@
-"""Render fingerprints: settings added later keep older stores' fingerprints at their defaults."""
+"""Render fingerprints follow the one compatibility policy (docs/dataset-format.md): a setting
+added later (marked ``Since``) counts only away from its default, so older stores keep theirs."""
 from pipeline.dataset.plan import _digest, render_fingerprint
 from schemas.io import load
+from schemas.render import RenderSettings, Since
 from tests.conftest import REPO
 
 
+def _marked(model=RenderSettings, prefix=""):
+    """Dotted names of the ``Since``-marked fields of the render settings, at any depth."""
+    for name, field in model.model_fields.items():
+        inner = field.annotation if isinstance(field.annotation, type) else None
+        if inner is not None and hasattr(inner, "model_fields"):
+            yield from _marked(inner, f"{prefix}{name}.")
+        elif any(isinstance(m, Since) for m in field.metadata):
+            yield f"{prefix}{name}"
+
+
 def test_a_later_setting_counts_only_away_from_its_default():
+    assert list(_marked()) == ["reference.nfor_spp_factor"]
     cfg = load(REPO / "configs" / "quickstart.yaml").dataset
     before = cfg.render.model_dump(mode="json")
     del before["reference"]["nfor_spp_factor"]  # the settings as stores written before it recorded them
     assert render_fingerprint(cfg) == _digest(before)
     cfg.render.reference.nfor_spp_factor = 4
     assert render_fingerprint(cfg) != _digest(before)
+

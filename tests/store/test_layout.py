@@ -78,3 +78,11 @@ def test_store_refuses_other_spec_and_non_stores(tmp_path):
         DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "b"})
     with pytest.raises(StoreError, match="no dataset store"):
         DatasetStore(str(tmp_path / "missing.zarr"))
+
+
+def test_a_store_of_another_layout_is_refused_naming_the_command(tmp_path):
+    path = str(tmp_path / "old.zarr")
+    zarr.open_group(path, mode="w", attributes={"format": "mcdp-dataset/1", "fingerprint": "f"})  # layout 1
+    with pytest.raises(StoreError, match=r"item layout 1, this code reads layout 2 .*python -m pipeline.dataset "
+                                         r"CONFIG NEW_STORE"):
+        DatasetStore(path)
