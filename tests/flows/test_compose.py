@@ -28,7 +28,8 @@ def _stages_called(path) -> set[str]:
 
 
 def _modules() -> list:
-    files = [*(REPO / "pipeline").rglob("*.py"), *(REPO / "services").rglob("*.py"), *(REPO / "benchmarks").glob("*.py")]
+    files = [*(REPO / "pipeline").rglob("*.py"), *(REPO / "services").rglob("*.py"),
+             *(REPO / "benchmarks").glob("*.py")]
     return sorted(p for p in files if "flows" not in p.relative_to(REPO).parts)
 
 
