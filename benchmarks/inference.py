@@ -36,7 +36,7 @@ def _image(size: int) -> tuple[dict[str, np.ndarray], str]:
         item = store.read_item((store.complete_items("validation") or store.complete_items())[0])
         source = f"{QUICKSTART_STORE} item {item.index}"
     else:
-        from tests.synthetic import synthetic_item
+        from pipeline.store.synthetic import synthetic_item
 
         item, source = synthetic_item(0, height=64, width=64, ladder=[1]), "synthetic item"
     spp = item.total_spps[0]

@@ -30,7 +30,7 @@ def _items() -> tuple[list, str]:
     if QUICKSTART_STORE.exists():
         store = DatasetStore(str(QUICKSTART_STORE))
         return [store.read_item(i) for i in store.complete_items("train")], str(QUICKSTART_STORE)
-    from tests.synthetic import synthetic_item
+    from pipeline.store.synthetic import synthetic_item
 
     return [synthetic_item(i, height=64, width=64, ladder=[1, 2, 4, 8]) for i in range(6)], "synthetic"
 

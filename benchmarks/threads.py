@@ -6,7 +6,7 @@ policy, ``PASSIVE`` (ours: ``pipeline.core.threads.configure_openmp``) and libgo
 median of ``--repeats`` after one warm-up each; the two policies' children alternate for
 ``--rounds`` rounds and each figure is the median over the rounds.
 
-- NFOR: ``pipeline.nfor.nfor`` on the halves of a synthetic item (``tests.synthetic``, 8 spp per
+- NFOR: ``pipeline.nfor.nfor`` on the halves of a synthetic item (``pipeline.store.synthetic``, 8 spp per
   half) at ``--nfor-size`` (or on ``--npz``, the layout of ``benchmarks/nfor.py``);
 - inference: ``Denoiser.denoise`` of an untrained network of the default ``TrainingConfig``
   (the speed does not depend on the weights) on a synthetic item at ``--size`` (256).
@@ -40,10 +40,10 @@ def child(args: argparse.Namespace) -> None:
     import torch
 
     from pipeline.nfor import nfor
+    from pipeline.store.synthetic import synthetic_item
     from pipeline.train.checkpoint import Denoiser
     from pipeline.train.model import DenoisingNet
     from schemas.run import TrainingConfig
-    from tests.synthetic import synthetic_item
 
     if args.npz:
         sys.path.insert(0, str(REPO / "benchmarks"))

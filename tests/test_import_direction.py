@@ -62,3 +62,10 @@ def test_pipeline_imports_go_one_way(path):
 def test_schemas_import_no_stage(path):
     staged = [f"line {line}: {mod}" for line, mod in _imports(path) if mod.split(".")[0] in ("pipeline", "services")]
     assert not staged, f"{path.relative_to(REPO)} imports code of a stage:\n" + "\n".join(staged)
+
+
+@pytest.mark.parametrize("path", sorted((REPO / "benchmarks").glob("*.py")), ids=lambda p: p.name)
+def test_benchmarks_import_no_tests(path):
+    """What a benchmark needs is in the package (e.g. ``pipeline.store.synthetic``), not in tests/."""
+    found = [f"line {line}: {mod}" for line, mod in _imports(path) if mod.split(".")[0] == "tests"]
+    assert not found, f"{path.relative_to(REPO)} imports tests:\n" + "\n".join(found)

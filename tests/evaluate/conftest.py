@@ -60,7 +60,7 @@ def one_torch_thread():
 def synthetic_patches(tmp_path_factory) -> str:
     """Patch store from three synthetic 32 x 32 training items."""
     from pipeline.patches.extract import extract_patches
-    from tests.synthetic import synthetic_item as scene_item
+    from pipeline.store.synthetic import synthetic_item as scene_item
 
     path = str(tmp_path_factory.mktemp("eval-patches") / "patches.zarr")
     extract_patches([scene_item(i, ladder=[1, 2, 4]) for i in range(3)], PatchConfig(size=16, per_item=8), path)

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from pipeline.evaluate.catalog import model_entry
+from pipeline.store.synthetic import synthetic_item
 from pipeline.train.cost import model_cost
 from pipeline.train.loop import train
 from schemas.run import ModelSpec
 from tests.evaluate.conftest import TINY_TRAINING
-from tests.synthetic import synthetic_item
 
 
 @pytest.fixture(scope="module")

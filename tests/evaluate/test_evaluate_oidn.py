@@ -6,7 +6,7 @@ from pipeline.evaluate.catalog import builtin_entry
 from pipeline.evaluate.names import BUILTINS
 from pipeline.evaluate.oidn import AUX_MODES, QUALITIES, oidn_denoise, run_filter
 from pipeline.score.metrics import relmse
-from tests.synthetic import synthetic_item
+from pipeline.store.synthetic import synthetic_item
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import pytest
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import CORRUPTIONS, nearest_spp, stress_cases
 from pipeline.score.method import Method, split_halves
+from pipeline.store.synthetic import synthetic_item
 from tests.evaluate.conftest import NOISY
-from tests.synthetic import synthetic_item
 
 #: A method that reads the half buffers (like NFOR): their mean.
 HALVES_METHOD = Method("halves-mean", lambda b: 0.5 * sum(h["color"] for h in split_halves(b)), halves=True)

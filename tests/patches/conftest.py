@@ -1,6 +1,6 @@
 import pytest
 
-from tests.synthetic import synthetic_item
+from pipeline.store.synthetic import synthetic_item
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,7 @@ import pytest
 
 from pipeline.patches.importance import importance_map, window_means
 from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
-from tests.synthetic import synthetic_item
+from pipeline.store.synthetic import synthetic_item
 
 
 def test_window_means_equal_brute_force():

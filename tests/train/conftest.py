@@ -2,9 +2,9 @@ import pytest
 import torch
 
 from pipeline.patches.extract import extract_patches
+from pipeline.store.synthetic import synthetic_item
 from pipeline.train.loop import train
 from schemas.run import PatchConfig, TrainingConfig
-from tests.synthetic import synthetic_item
 
 
 @pytest.fixture(scope="package", autouse=True)

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 import torch
 
+from pipeline.store.synthetic import synthetic_item
 from pipeline.train.normalize import MIN_STD, Normalizer, moments
 from pipeline.train.preprocess import INPUT_BUFFERS, decode_color, encode_color, features, sanitize, to_tensors
 from schemas.features import COLOR_FEATURES, feature_layout
-from tests.synthetic import synthetic_item
 
 
 def _tensors(index: int, spp: int = 4) -> dict[str, torch.Tensor]:

@@ -58,7 +58,7 @@ import os, signal, sys, torch
 torch.set_num_threads(1)
 from pipeline.train.loop import train
 from schemas.run import TrainingConfig
-from tests.synthetic import synthetic_item
+from pipeline.store.synthetic import synthetic_item
 cfg = TrainingConfig.model_validate_json(sys.argv[3])
 held = [synthetic_item(100, height=32, width=40, ladder=[1, 2, 4], split="validation")]
 def die(step, _loss):

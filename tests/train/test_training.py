@@ -151,8 +151,8 @@ def test_steps_not_load_decide_when_training_ends(synthetic_store, tiny_cfg, tmp
 
 def test_validation_items_come_from_a_dataset_store(tmp_path):
     from pipeline.store import DatasetStore
+    from pipeline.store.synthetic import synthetic_item
     from pipeline.train.validate import validation_items
-    from tests.synthetic import synthetic_item
 
     store = DatasetStore.create(str(tmp_path / "d.zarr"), {"fingerprint": "test"})
     for index, split in enumerate(["train", "validation", "validation"]):
