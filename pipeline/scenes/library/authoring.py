@@ -1,16 +1,18 @@
 """Helpers that author the built-in scenes as USD (stage units; metres unless a scene says
 otherwise): stages, UsdPreviewSurface materials with procedural texture files written next to
-the scene, meshes with UVs in metres, boxes, transforms and cameras."""
+the scene, meshes with UVs in metres, boxes, transforms, cameras and a sky with its sun."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import OpenEXR
 from PIL import Image
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 from pipeline.core.tonemap import srgb_oetf
+from pipeline.scenes import procedural
 from pipeline.scenes.procedural import Pattern
 
 TEXTURE_DIR = "textures"
@@ -218,3 +220,21 @@ def camera(stage: Usd.Stage, path: str, eye, target, up=(0.0, 1.0, 0.0), focal: 
     cam.CreateHorizontalApertureAttr(aperture[0])
     cam.CreateVerticalApertureAttr(aperture[1])
     return cam
+
+
+def sky_and_sun(stage: Usd.Stage, directory: Path, sky: dict, sun: tuple[float, float, float], irradiance: float,
+                color: tuple[float, float, float], distance: float, up=(0.0, 1.0, 0.0)) -> None:
+    """A lat-long dome light at /World/Sky textured with ``procedural.sky(**sky)`` (64 px high,
+    an EXR beside the scene) and a normalised distant light at /World/Sun of ``irradiance`` and
+    linear ``color``, shining from direction ``sun`` (placed ``distance`` stage units away, its
+    frame's up ``up``)."""
+    dome = UsdLux.DomeLight_1.Define(stage, "/World/Sky")
+    dome.CreateTextureFileAttr(write_exr(directory, "sky", procedural.sky(**sky, height=64)))
+    dome.CreateTextureFormatAttr("latlong")
+    dome.CreatePoleAxisAttr("scene")
+    light = UsdLux.DistantLight.Define(stage, "/World/Sun")
+    far = Gf.Vec3d(*(distance * c / math.sqrt(sum(v * v for v in sun)) for c in sun))
+    light.AddTransformOp().Set(Gf.Matrix4d().SetLookAt(far, Gf.Vec3d(0, 0, 0), Gf.Vec3d(*up)).GetInverse())
+    light.CreateIntensityAttr(irradiance)
+    light.CreateNormalizeAttr(True)
+    light.CreateColorAttr(Gf.Vec3f(*color))

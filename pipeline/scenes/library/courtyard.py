@@ -7,10 +7,9 @@ environment lighting over a long depth range. Mitsuba world = (x, z, -y) / 100.
 Slots: paving, plaster, stone, bark, foliage, building."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-from pxr import Gf, Sdf, UsdGeom, UsdLux
+from pxr import Gf, Sdf, UsdGeom
 
 from pipeline.scenes import procedural
 from pipeline.scenes.library import authoring as a
@@ -91,16 +90,7 @@ def _trees(stage, looks: dict) -> None:
 
 
 def _sky_sun_camera(stage, directory: Path) -> None:
-    sky = UsdLux.DomeLight_1.Define(stage, "/World/Sky")
-    sky.CreateTextureFileAttr(a.write_exr(directory, "sky", procedural.sky(**SKY, height=64)))
-    sky.CreateTextureFormatAttr("latlong")
-    sky.CreatePoleAxisAttr("scene")
-    sun = UsdLux.DistantLight.Define(stage, "/World/Sun")
-    far = Gf.Vec3d(*(1000.0 * c / math.sqrt(sum(v * v for v in SUN)) for c in SUN))
-    sun.AddTransformOp().Set(Gf.Matrix4d().SetLookAt(far, Gf.Vec3d(0, 0, 0), Gf.Vec3d(0, 0, 1)).GetInverse())
-    sun.CreateIntensityAttr(SUN_IRRADIANCE)
-    sun.CreateNormalizeAttr(True)
-    sun.CreateColorAttr(Gf.Vec3f(1.0, 0.95, 0.88))
+    a.sky_and_sun(stage, directory, SKY, SUN, SUN_IRRADIANCE, (1.0, 0.95, 0.88), 1000.0, up=(0, 0, 1))
     a.camera(stage, "/World/Camera", (-450.0, -400.0, 170.0), (200.0, 1500.0, 150.0), up=(0, 0, 1),
              focal=22.0)
 

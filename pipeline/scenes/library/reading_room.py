@@ -6,11 +6,10 @@ other scenes lack (a bookshelf of about 100 thin books, a slatted chair, window 
 radiator of thin fins). Slots: floor, walls, ceiling, shelf, books, chair, rug, frame, metal."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, UsdGeom, UsdLux
+from pxr import UsdGeom
 
 from pipeline.scenes import procedural
 from pipeline.scenes.library import authoring as a
@@ -113,16 +112,7 @@ def _furnishings(stage, looks: dict) -> None:
 
 
 def _sky_sun_camera(stage, directory: Path) -> None:
-    sky = UsdLux.DomeLight_1.Define(stage, "/World/Sky")
-    sky.CreateTextureFileAttr(a.write_exr(directory, "sky", procedural.sky(**SKY, height=64)))
-    sky.CreateTextureFormatAttr("latlong")
-    sky.CreatePoleAxisAttr("scene")
-    sun = UsdLux.DistantLight.Define(stage, "/World/Sun")
-    far = Gf.Vec3d(*(100.0 * c / math.sqrt(sum(v * v for v in SUN)) for c in SUN))
-    sun.AddTransformOp().Set(Gf.Matrix4d().SetLookAt(far, Gf.Vec3d(0, 0, 0), Gf.Vec3d(0, 1, 0)).GetInverse())
-    sun.CreateIntensityAttr(SUN_IRRADIANCE)
-    sun.CreateNormalizeAttr(True)
-    sun.CreateColorAttr(Gf.Vec3f(1.0, 0.92, 0.8))
+    a.sky_and_sun(stage, directory, SKY, SUN, SUN_IRRADIANCE, (1.0, 0.92, 0.8), 100.0)
     a.camera(stage, "/World/Camera", (1.6, 1.5, -2.1), (-0.6, 0.9, 1.0), focal=20.0)
 
 
