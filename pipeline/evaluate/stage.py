@@ -76,17 +76,31 @@ def evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfi
         return _evaluate_store(store_path, model_path, cfg, out_dir, held_out_store, sweep or {})
 
 
-def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
-                    held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
-    store = DatasetStore(store_path)
+def _reported(store: DatasetStore, held_out_store: str | None) -> tuple[list[Item], list[Item], list[Item]]:
+    """(test items of the scenes the store trains or validates on, its test items of test-only
+    scenes, the test items of ``held_out_store``)."""
     seen = seen_scenes(store_dataset(store))
     tests = _items(store, "test")
     test = [it for it in tests if scene_of(it) in seen]
     if not test:
-        raise StoreError(f"{store_path!r} has no complete test items of a scene it trains on; give the dataset's "
+        raise StoreError(f"{store.path!r} has no complete test items of a scene it trains on; give the dataset's "
                          "spaces a test_count >= 1 (the next run renders only the new items)")
     own = [it for it in tests if scene_of(it) not in seen]  # test-only scenes: held out
-    extra = _items(DatasetStore(held_out_store), "test") if held_out_store else []
+    return test, own, _items(DatasetStore(held_out_store), "test") if held_out_store else []
+
+
+def _notes(held: list[Item], entries: list[Entry]) -> list[str]:
+    """What a reader must know: no held-out items, models whose training stopped early."""
+    missing = [] if held else ["no held-out items: the dataset has no test-only scene and evaluation.held_out_spaces "
+                               "is empty"]
+    return missing + [e.info.training.describe(e.method.name) for e in entries
+                      if e.info.training is not None and e.info.training.stopped_early]
+
+
+def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
+                    held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
+    store = DatasetStore(store_path)
+    test, own, extra = _reported(store, held_out_store)
     held = own + extra
     specs = cfg.models or ([ModelSpec(name=RUN_MODEL_NAME, path=model_path)] if model_path else [])
     entries = select(available(specs, cfg.device, cfg.threads or 0), cfg.methods)
@@ -128,12 +142,7 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
         per_item=per_item, stress_cases=[StressCaseInfo(name=c.name, description=c.description, spp=c.spp)
                                          for c in cases],
         stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
-        model_selection=selection,
-        notes=([] if held else ["no held-out items: the dataset has no test-only scene and "
-                                "evaluation.held_out_spaces is empty"])
-        + [e.info.training.describe(e.method.name) for e in entries
-           if e.info.training is not None and e.info.training.stopped_early],
-    )
+        model_selection=selection, notes=_notes(held, entries))
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))
     return paths

@@ -206,6 +206,16 @@ def _box_uv(positions: np.ndarray, axis: np.ndarray) -> np.ndarray:
     return np.take_along_axis(positions, pick, axis=1)
 
 
+def _fitting(values: np.ndarray | None, interp: str, poly: Polygons, label: str, name: str, fallback: str,
+             warnings: list[str]) -> np.ndarray | None:
+    """``values`` (the primvar ``name`` of ``poly``, interpolation ``interp``) when their count
+    fits it, else None with the warning 'LABEL: N INTERP NAME, expected M; FALLBACK'."""
+    if values is None or len(values) == _expected(interp, poly):
+        return values
+    warnings.append(f"{label}: {len(values)} {interp} {name}, expected {_expected(interp, poly)}; {fallback}")
+    return None
+
+
 def triangulate(poly: Polygons, world: np.ndarray, label: str,
                 warnings: list[str]) -> Triangles | None:
     """Triangles of ``poly`` transformed by the 4x4 column-vector matrix ``world`` (local ->
@@ -225,11 +235,8 @@ def triangulate(poly: Polygons, world: np.ndarray, label: str,
         corners = corners[:, [0, 2, 1]]
     points = poly.points @ linear.T + world[:3, 3]
 
-    normals = poly.normals
-    if normals is not None and len(normals) != _expected(poly.normal_interp, poly):
-        warnings.append(f"{label}: {len(normals)} {poly.normal_interp} normals, expected "
-                        f"{_expected(poly.normal_interp, poly)}; normals ignored (flat shading)")
-        normals = None
+    normals = _fitting(poly.normals, poly.normal_interp, poly, label, "normals", "normals ignored (flat shading)",
+                       warnings)
     if normals is not None:
         normals = normals @ np.linalg.inv(linear)
         length = np.linalg.norm(normals, axis=1, keepdims=True)
@@ -238,17 +245,9 @@ def triangulate(poly: Polygons, world: np.ndarray, label: str,
             normals = None
         else:
             normals = normals / length
-    uvs = poly.uvs
-    if uvs is not None and len(uvs) != _expected(poly.uv_interp, poly):
-        warnings.append(f"{label}: {len(uvs)} {poly.uv_interp} UVs, expected "
-                        f"{_expected(poly.uv_interp, poly)}; box-projected UVs used")
-        uvs = None
-    colors = poly.colors
-    if colors is not None and len(colors) != _expected(poly.color_interp, poly):
-        warnings.append(f"{label}: {len(colors)} {poly.color_interp} colours, expected "
-                        f"{_expected(poly.color_interp, poly)}; the slot's fallback colour used")
-        colors = None
-
+    uvs = _fitting(poly.uvs, poly.uv_interp, poly, label, "UVs", "box-projected UVs used", warnings)
+    colors = _fitting(poly.colors, poly.color_interp, poly, label, "colours", "the slot's fallback colour used",
+                      warnings)
     point_of = indices[corners]  # (T, 3)
     if normals is None and poly.smooth:
         normals, n_of = _vertex_normals(points, point_of), point_of

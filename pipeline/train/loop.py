@@ -31,7 +31,7 @@ from pipeline.train.preprocess import input_buffers, sanitize, to_tensors
 from pipeline.train.schedule import phase_at
 from pipeline.train.state import RunState, restore, training_payload
 from pipeline.train.validate import Validation, validate, validation_items
-from pipeline.train.warm_start import warm_start
+from pipeline.train.warm_start import WarmStart, warm_start
 from schemas.run import TrainingConfig
 
 #: Normalisation statistics use at most this many chunks (16 patches each), evenly spaced.
@@ -84,6 +84,7 @@ class _Run:
 
     def __init__(self, cfg: TrainingConfig, out_dir: str, model: DenoisingNet):
         self.cfg, self.model, self.state = cfg, model, RunState()
+        self.device = torch.device("cpu")
         self.optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
         self.last, self.best = os.path.join(out_dir, LAST_NAME), os.path.join(out_dir, BEST_NAME)
 
@@ -106,21 +107,20 @@ class _Run:
         return patience is not None and s.stale >= patience
 
 
-def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progress | None = None,
-          validation: Validation = None) -> str:
-    """Train on the patch store at ``patch_store``; ``validation`` is a list of held-out Items or a
-    dataset store path (its complete 'validation' items). Returns the path of ``model.pt``."""
-    session_start = monotonic()
+def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, PatchChunks, WarmStart, dict]:
+    """The session's run (model, optimiser; resumed from ``last.pt`` of the same configuration
+    and patches, else started: from ``init_from``'s weights or with fitted normalisers), its
+    patches, its warm start and the patches' signature."""
     start = warm_start(cfg)
     cfg = start.cfg
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
     chunks = PatchChunks(patch_store, (*input_buffers(cfg.feature_set), "reference"))
-    items = validation_items(validation)
     data = _data_signature(chunks)
     torch.manual_seed(cfg.seed)
     model = DenoisingNet(cfg).to(device)
     run = _Run(cfg, out_dir, model)
+    run.device = device
     ckpt = _resumable(run.last, cfg, data)
     if ckpt:
         model.load_state_dict(ckpt["state_dict"])
@@ -132,16 +132,53 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
         else:
             fit_normalizers(model, chunks, cfg.normalization, device)
         run.state = RunState(data=data)
+    return run, chunks, start, data
+
+
+def _step(run: _Run, arrays: dict, names: tuple[str, ...], loss_name: str, lr: float, autocast) -> float:
+    """One optimiser step at ``lr`` on the sanitised batch ``arrays`` (name -> numpy); its loss."""
+    for group in run.optimizer.param_groups:
+        group["lr"] = lr
+    batch = to_tensors(arrays, names, run.device)
+    with autocast:
+        out = run.model(batch)
+    loss = LOSSES[loss_name](out.float(), batch["reference"])
+    run.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    run.optimizer.step()
+    return loss.item()
+
+
+def _finish(run: _Run, out_dir: str, items: list, summary: dict) -> str:
+    """Write ``model.pt`` (the best validated model, else the last) and the curves; its path."""
     result = os.path.join(out_dir, CHECKPOINT_NAME)
-    state = run.state
-    if state.stopped and os.path.exists(result):
-        return result
-    denoiser = Denoiser(model, cfg, 0, device) if items else None
+    if items:
+        best = read_checkpoint(run.best)
+        run.model.load_state_dict(best["state_dict"])
+        save_checkpoint(result, run.model, run.cfg, best["steps"], {**summary, **best["extra"]})
+    else:
+        save_checkpoint(result, run.model, run.cfg, run.state.step, summary)
+    write_curves(out_dir, run.state.losses, run.state.validations, summary)
+    return result
+
+
+def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progress | None = None,
+          validation: Validation = None) -> str:
+    """Train on the patch store at ``patch_store``; ``validation`` is a list of held-out Items or a
+    dataset store path (its complete 'validation' items). Returns the path of ``model.pt``."""
+    session_start = monotonic()
+    run, chunks, start, data = _open(patch_store, cfg, out_dir)
+    cfg, state = run.cfg, run.state
+    items = validation_items(validation)
+    if state.stopped and os.path.exists(os.path.join(out_dir, CHECKPOINT_NAME)):
+        return os.path.join(out_dir, CHECKPOINT_NAME)
+    device = run.device
+    denoiser = Denoiser(run.model, cfg, 0, device) if items else None
     batches = batch_loader(chunks, cfg.batch_size, cfg.seed, start=state.step, augment=cfg.augment,
                            workers=cfg.loader_workers)
     autocast = torch.autocast("cuda", dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.mixed_precision)
     first_step, elapsed_before = state.step, state.elapsed_s
-    model.train()
+    run.model.train()
     train_start = monotonic()
 
     def summary() -> dict:
@@ -161,19 +198,10 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
             continue
         if not state.phases or state.phases[-1][0] != phase.name:
             state.phases.append([phase.name, state.step])
-        for group in run.optimizer.param_groups:
-            group["lr"] = phase.lr
         arrays, bad = sanitize(next(batches))
-        batch = to_tensors(arrays, chunks.names, device)
-        with autocast:
-            out = model(batch)
-        loss = LOSSES[phase.loss](out.float(), batch["reference"])
-        run.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        run.optimizer.step()
+        state.losses.append(_step(run, arrays, chunks.names, phase.loss, phase.lr, autocast))
         state.step += 1
         state.nonfinite += bad
-        state.losses.append(loss.item())
         if progress is not None:
             progress(state.step, state.losses[-1])
         if denoiser is not None and cfg.validate_every and state.step % cfg.validate_every == 0:
@@ -190,11 +218,4 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
     if denoiser is not None and (not state.validations or state.validations[-1]["step"] != state.step):
         run.validate(denoiser, items)
     run.save_last(summary())
-    if items:
-        best = read_checkpoint(run.best)
-        model.load_state_dict(best["state_dict"])
-        save_checkpoint(result, model, cfg, best["steps"], {**summary(), **best["extra"]})
-    else:
-        save_checkpoint(result, model, cfg, state.step, summary())
-    write_curves(out_dir, state.losses, state.validations, summary())
-    return result
+    return _finish(run, out_dir, items, summary())
