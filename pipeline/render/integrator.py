@@ -25,6 +25,32 @@ def _mis_weight(pdf_a, pdf_b):
     return dr.detach(dr.select(dr.isfinite(w), w, 0.0))
 
 
+def _first_vertex(scene, si, bsdf, ds_em, em_weight, sample_em):
+    """(visibility, albedo, shading normal, depth) at the camera ray's hit ``si``: visible when
+    it is an emitter or the emitter sample ``ds_em`` (sampled where ``sample_em``) reached a
+    light on the facing side; all 0 on a miss."""
+    facing = dr.dot(si.n, ds_em.d) * dr.sign(dr.dot(si.n, si.wi)) > 0
+    unoccluded = sample_em & dr.any(em_weight != 0.0) & facing
+    hit_emitter = si.is_valid() & (si.emitter(scene) != None)  # noqa: E711
+    vis = dr.select(hit_emitter | unoccluded, 1.0, 0.0)
+    albedo = dr.select(si.is_valid(), bsdf.eval_diffuse_reflectance(si, si.is_valid()), 0.0)
+    normal = dr.select(si.is_valid(), si.sh_frame.n, 0.0)
+    dist = dr.select(si.is_valid(), si.t, 0.0)
+    return vis, albedo, normal, dist
+
+
+def _roulette(beta, eta, depth, rr_depth: int, sampler, active):
+    """Russian roulette from depth ``rr_depth`` on (survival probability max(beta) eta^2, at most
+    0.95; one sample drawn on every lane): the reweighted throughput and the lanes that go on."""
+    beta_max = dr.max(beta)
+    active &= beta_max != 0.0
+    rr_prob = dr.minimum(beta_max * dr.square(eta), 0.95)
+    rr_active = depth >= rr_depth
+    beta = dr.select(rr_active, beta * dr.rcp(rr_prob), beta)
+    active &= ~rr_active | (sampler.next_1d() < rr_prob)
+    return beta, active
+
+
 class FeaturePathIntegrator(mi.SamplingIntegrator):
     """Unidirectional path tracer with NEE + MIS and Russian roulette (as Mitsuba's ``path``),
     returning colour and the first-vertex features as AOVs."""
@@ -80,13 +106,7 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
             Lr = dr.select(use_em, beta * mis_em * bsdf_val * em_weight, 0.0)
 
             if first:
-                facing = dr.dot(si.n, ds_em.d) * dr.sign(dr.dot(si.n, si.wi)) > 0
-                unoccluded = sample_em & dr.any(em_weight != 0.0) & facing
-                hit_emitter = si.is_valid() & (si.emitter(scene) != None)  # noqa: E711
-                vis = dr.select(hit_emitter | unoccluded, 1.0, 0.0)
-                albedo = dr.select(si.is_valid(), bsdf.eval_diffuse_reflectance(si, si.is_valid()), 0.0)
-                normal = dr.select(si.is_valid(), si.sh_frame.n, 0.0)
-                dist = dr.select(si.is_valid(), si.t, 0.0)
+                vis, albedo, normal, dist = _first_vertex(scene, si, bsdf, ds_em, em_weight, sample_em)
 
             L = L + Le + Lr
             ray = si.spawn_ray(si.to_world(bsdf_sample.wo))
@@ -96,12 +116,7 @@ class FeaturePathIntegrator(mi.SamplingIntegrator):
             bsdf_pdf_prev = bsdf_sample.pdf
             bsdf_delta_prev = mi.has_flag(bsdf_sample.sampled_type, mi.BSDFFlags.Delta)
 
-            beta_max = dr.max(beta)
-            active_next &= beta_max != 0.0
-            rr_prob = dr.minimum(beta_max * dr.square(eta), 0.95)
-            rr_active = depth >= self.rr_depth
-            beta[rr_active] *= dr.rcp(rr_prob)
-            active_next &= ~rr_active | (sampler.next_1d() < rr_prob)
+            beta, active_next = _roulette(beta, eta, depth, self.rr_depth, sampler, active_next)
             depth[si.is_valid()] += 1
             active = active_next
 
