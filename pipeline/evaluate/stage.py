@@ -2,35 +2,31 @@
 baselines, OIDN, trained models) on the store's test items and the held-out items at every total
 spp, the stability suite, timing at a stated size, and the model-size sweep's checkpoints on
 validation items (selection) and test items (reported); written as an HTML + JSON report. The
-held-out items and the sweep's checkpoints are made beforehand: by their own tasks in the
-evaluate-model flow, or one after another here by ``prepare_and_evaluate``."""
+held-out items and the sweep's checkpoints are made beforehand (``pipeline.flows.compose.evaluate_run``:
+by their own tasks in the evaluate-model flow, or one after another in this process)."""
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 from pipeline.core import progress
-from pipeline.dataset import build_dataset
 from pipeline.evaluate.catalog import Entry, available, select
-from pipeline.evaluate.floor import noise_floor
-from pipeline.evaluate.heldout import held_out_dataset, held_out_store_path, store_dataset
-from pipeline.evaluate.heldout_spaces import held_out_spaces, seen_scenes
+from pipeline.evaluate.heldout import store_dataset
+from pipeline.evaluate.heldout_spaces import seen_scenes
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
-from pipeline.evaluate.methods import method_inputs
 from pipeline.evaluate.names import RUN_MODEL_NAME
-from pipeline.evaluate.report import write_report
-from pipeline.evaluate.run import aggregate, evaluate, scene_of
+from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.selection import select_smallest
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import StressCase, item_case, nearest_spp, stress_cases
-from pipeline.evaluate.sweep import score_sweep, sweep_configs
+from pipeline.evaluate.sweep import score_sweep
 from pipeline.evaluate.timing import tiled_item, time_method
+from pipeline.report.page import write_report
+from pipeline.score.aggregate import aggregate
+from pipeline.score.floor import noise_floor
+from pipeline.score.method import method_inputs, scene_of
 from pipeline.store import DatasetStore, StoreError
 from pipeline.store.item import Item
-from pipeline.train.loop import train
 from schemas.report import EvaluationReport, ItemInfo, MetricSettings, StressCaseInfo, TimingSettings
-from schemas.run import EvaluationConfig, ModelSpec, TrainingConfig
+from schemas.run import EvaluationConfig, ModelSpec
 
 SWEEP_DIR = "sweep"
 #: Phases of the ``evaluate`` progress events.
@@ -80,25 +76,38 @@ def evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfi
         return _evaluate_store(store_path, model_path, cfg, out_dir, held_out_store, sweep or {})
 
 
-def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
-                    held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
-    store = DatasetStore(store_path)
+def _reported(store: DatasetStore, held_out_store: str | None) -> tuple[list[Item], list[Item], list[Item]]:
+    """(test items of the scenes the store trains or validates on, its test items of test-only
+    scenes, the test items of ``held_out_store``)."""
     seen = seen_scenes(store_dataset(store))
     tests = _items(store, "test")
     test = [it for it in tests if scene_of(it) in seen]
     if not test:
-        raise StoreError(f"{store_path!r} has no complete test items of a scene it trains on; give the dataset's "
+        raise StoreError(f"{store.path!r} has no complete test items of a scene it trains on; give the dataset's "
                          "spaces a test_count >= 1 (the next run renders only the new items)")
     own = [it for it in tests if scene_of(it) not in seen]  # test-only scenes: held out
-    extra = _items(DatasetStore(held_out_store), "test") if held_out_store else []
+    return test, own, _items(DatasetStore(held_out_store), "test") if held_out_store else []
+
+
+def _notes(held: list[Item], entries: list[Entry]) -> list[str]:
+    """What a reader must know: no held-out items, models whose training stopped early."""
+    missing = [] if held else ["no held-out items: the dataset has no test-only scene and evaluation.held_out_spaces "
+                               "is empty"]
+    return missing + [e.info.training.describe(e.method.name) for e in entries
+                      if e.info.training is not None and e.info.training.stopped_early]
+
+
+def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str,
+                    held_out_store: str | None, sweep: dict[str, str]) -> tuple[str, str]:
+    store = DatasetStore(store_path)
+    test, own, extra = _reported(store, held_out_store)
     held = own + extra
     specs = cfg.models or ([ModelSpec(name=RUN_MODEL_NAME, path=model_path)] if model_path else [])
     entries = select(available(specs, cfg.device, cfg.threads or 0), cfg.methods)
     methods = [e.method for e in entries]
     identical = IdenticalOutputs([m.name for m in methods])
     progress.emit("evaluate", 0, len(PHASES))
-    per_item, strips = evaluate(test, methods, flip=cfg.flip, trim=cfg.trim, held_out=held, identical=identical,
-                                splits={e.method.name: e.split for e in entries if e.split is not None})
+    per_item, strips = evaluate(test, methods, flip=cfg.flip, trim=cfg.trim, held_out=held, identical=identical)
     progress.emit("evaluate", 1, len(PHASES))
     cases = _cases(test[0], held, cfg) if cfg.stability.enabled else []
     stability = stability_matrix(methods, cases, cfg.trim, identical)
@@ -133,35 +142,7 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
         per_item=per_item, stress_cases=[StressCaseInfo(name=c.name, description=c.description, spp=c.spp)
                                          for c in cases],
         stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
-        model_selection=selection,
-        notes=([] if held else ["no held-out items: the dataset has no test-only scene and "
-                                "evaluation.held_out_spaces is empty"])
-        + [e.info.training.describe(e.method.name) for e in entries
-           if e.info.training is not None and e.info.training.stopped_early],
-    )
+        model_selection=selection, notes=_notes(held, entries))
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))
     return paths
-
-
-def prepare_and_evaluate(store_path: str, model_path: str | None, cfg: EvaluationConfig, out_dir: str, *,
-                         patch_store: str | None = None, training: TrainingConfig | None = None,
-                         base_dir: Path | None = None) -> tuple[str, str]:
-    """What the evaluate-model flow does, one step after another in this process: render the
-    held-out items (beside the store, ``heldout.held_out_store_path``; spaces relative to
-    ``base_dir``), train the sweep's
-    models (on ``patch_store`` with ``training``'s settings, into ``out_dir/sweep``) when enabled,
-    then ``evaluate_store``."""
-    held_out = None
-    store = DatasetStore(store_path)
-    spaces = held_out_spaces(cfg, store_dataset(store), base_dir)
-    if spaces:
-        dataset = held_out_dataset(store, spaces, cfg.held_out_count)
-        held_out = build_dataset(held_out_store_path(store_path, dataset), dataset)
-    sweep = {}
-    if cfg.model_sweep.enabled:
-        if patch_store is None or training is None:
-            raise ValueError("evaluation.model_sweep is enabled: pass patch_store and training")
-        sweep = {name: train(patch_store, c, os.path.join(out_dir, SWEEP_DIR, name))
-                 for name, c in sweep_configs(training, cfg.model_sweep).items()}
-    return evaluate_store(store_path, model_path, cfg, out_dir, held_out_store=held_out, sweep=sweep)

@@ -23,9 +23,10 @@ from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
 from pipeline.train.digest import content_digest
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import INPUT_BUFFERS, feature_layout, sanitize, to_tensors
+from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
 from pipeline.train.shipped import read_card
 from pipeline.train.tiling import tiled
+from schemas.features import feature_layout
 from schemas.run import TrainingConfig
 
 #: 4: carries its ``digest``; 3: zero-padded convs, no digest (read, with a warning: its content

@@ -3,16 +3,15 @@ the library dataset (configs/library.yaml), each a checkpoint with a JSON card b
 (training config, data fingerprint, steps, validation scores, the command that retrains it)."""
 from __future__ import annotations
 
-import logging
 from collections.abc import Iterable
 from pathlib import Path
 
-from pipeline.train.preprocess import FEATURE_SETS
+from pipeline.paths import MODELS_DIR
+from schemas.features import FEATURE_SETS
 
-log = logging.getLogger(__name__)
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-#: Feature set -> shipped checkpoint file, the richest first (the one chosen when both fit).
-SHIPPED: dict[str, str] = {"full": "library-full.pt", "albedo_normal": "library-albedo-normal.pt"}
+#: Feature set -> shipped checkpoint file (``library-NAME.pt``, '_' as '-'), the richest first
+#: (the one chosen when several fit).
+SHIPPED: dict[str, str] = {fs: f"library-{fs.replace('_', '-')}.pt" for fs in FEATURE_SETS}
 
 
 def shipped_model(feature_set: str) -> Path:
@@ -20,25 +19,15 @@ def shipped_model(feature_set: str) -> Path:
     return MODELS_DIR / SHIPPED[feature_set]
 
 
-def find_checkpoint(path: str) -> str:
-    """``path``, or this installation's copy of the shipped model it names when ``path`` is not
-    here (a config resolved on a client machine and run by a worker in another image)."""
-    name = Path(path).name
-    if not Path(path).exists() and name in SHIPPED.values() and (MODELS_DIR / name).is_file():
-        log.warning("%s not found here: using the shipped %s", path, MODELS_DIR / name)
-        return str(MODELS_DIR / name)
-    return path
-
-
 def feature_set_for(layers: Iterable[str]) -> str | None:
     """The richest feature set whose buffers are all among ``layers`` (None when none is)."""
     have = set(layers)
-    return next((fs for fs in SHIPPED if set(FEATURE_SETS[fs]) <= have), None)
+    return next((fs for fs in SHIPPED if set(FEATURE_SETS[fs].buffers) <= have), None)
 
 
 def needed_layers() -> str:
     """What ``mcdp denoise`` needs, in words: one line per feature set."""
-    return "; or ".join(f"{', '.join(FEATURE_SETS[fs])} ({fs})" for fs in reversed(list(SHIPPED)))
+    return "; or ".join(f"{', '.join(FEATURE_SETS[fs].buffers)} ({fs})" for fs in reversed(list(SHIPPED)))
 
 
 def card_path(model: Path) -> Path:
