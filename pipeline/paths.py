@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from schemas.run import RunConfig
+from schemas.run import RunView
 
 
 @dataclass(frozen=True)
@@ -12,7 +12,8 @@ class RunPaths:
     root: Path
 
     @classmethod
-    def of(cls, config: RunConfig) -> RunPaths:
+    def of(cls, config: RunView) -> RunPaths:
+        """The outputs of the run ``config`` (a run config or a view of one) describes."""
         return cls(Path(config.work_dir) / config.name)
 
     @property
@@ -30,6 +31,10 @@ class RunPaths:
     @property
     def report_dir(self) -> str:
         return str(self.root / "report")
+
+    @property
+    def denoised_dir(self) -> str:
+        return str(self.root / "denoised")
 
     @property
     def prefect_home(self) -> str:

@@ -8,16 +8,19 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import yaml
 from pydantic import BaseModel, ValidationError
 
 from schemas.run import RunConfig
-from schemas.spec import PerturbationSpace
+from schemas.spec import BuiltinScene, PerturbationSpace
 
 KINDS: dict[str, type[BaseModel]] = {"perturbation_space": PerturbationSpace, "run_config": RunConfig}
 
+
+#: The shipped configs: ``perturbations/SCENE.yaml`` is the space of each built-in scene.
+CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 #: Largest spec or config file read (bytes): specs name scenes by path rather than inlining data,
 #: and parsing this much YAML takes about 1.5 s.
@@ -128,10 +131,19 @@ def _beside(config: str | Path, value: str) -> Path:
     return Path(value) if Path(value).is_absolute() else Path(os.path.normpath(Path(config).parent / value))
 
 
+def space_file(ref: str, base: str | Path) -> Path:
+    """The file a dataset's ``space`` string names: a built-in scene's shipped space
+    (``configs/perturbations/SCENE.yaml``), else ``ref`` resolved against the folder ``base``."""
+    if ref in get_args(BuiltinScene):
+        return CONFIGS_DIR / "perturbations" / f"{ref}.yaml"
+    return Path(ref) if Path(ref).is_absolute() else Path(os.path.normpath(Path(base) / ref))
+
+
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
     """Load and validate a spec/config file. Relative paths in it resolve against the file's
-    directory: a run config's space paths, ``work_dir``, ``training.init_from``, evaluated model
-    paths and held-out spaces that exist there, a space's ``scene`` / ``scene_root``."""
+    directory: a run config's space paths (a built-in scene's name is its shipped space),
+    ``work_dir``, ``training.init_from``, evaluated model paths and held-out spaces that exist
+    there, a space's ``scene`` / ``scene_root``."""
     model = parse(load_document(path), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
@@ -149,7 +161,7 @@ def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
             if isinstance(entry.space, PerturbationSpace):
                 entry.space = entry.space.anchored(Path(path).parent)
             if isinstance(entry.space, str):
-                space_path = _beside(path, entry.space)
+                space_path = space_file(entry.space, Path(path).parent)
                 if not space_path.is_file():
                     raise SpecError(f"{path}: dataset.spaces.{n}.space: {entry.space!r} resolves to {space_path}, "
                                     f"which does not exist (relative paths resolve against the config file's "

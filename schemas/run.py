@@ -1,13 +1,15 @@
 """Run configuration: dataset, patches, training and evaluation sections of one pipeline run."""
 from __future__ import annotations
 
-from typing import Any, Literal
+import copy
+import functools
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, create_model, model_validator
 
 from schemas.base import StrictModel
 from schemas.render import RenderSettings
-from schemas.spec import PerturbationSpace
+from schemas.spec import BuiltinScene, PerturbationSpace
 
 Split = Literal["train", "validation", "test"]
 #: The splits, in the order a space's items are numbered: ``train`` items make patches,
@@ -21,8 +23,11 @@ MAX_ITEMS = 10_000
 class SpaceItems(StrictModel):
     """One perturbation space of a dataset and how many items of each split it contributes."""
 
-    space: PerturbationSpace | str = Field(description="inline space, or path to a space YAML/JSON "
-                                                       "(relative to the config file)")
+    space: (Annotated[BuiltinScene, Field(title="built-in scene")]
+            | Annotated[str, Field(title="space file", min_length=1)]
+            | Annotated[PerturbationSpace, Field(title="inline space")]) = Field(
+        description="a built-in scene (its shipped space, configs/perturbations/SCENE.yaml), a space YAML/JSON file "
+                    "(relative: to the config file) or an inline space")
     train_count: int = Field(6, ge=0, le=MAX_ITEMS, description="training items (patches come from these)")
     validation_count: int = Field(1, ge=0, le=MAX_ITEMS,
                                   description="validation items (early stopping, best checkpoint, model selection)")
@@ -236,7 +241,16 @@ class EvaluationConfig(StrictModel):
     model_sweep: ModelSweepConfig = ModelSweepConfig()
 
 
-class RunConfig(StrictModel):
+class RunView(StrictModel):
+    """Base of ``RunConfig`` and of its views. A view is a run config narrowed to the sections one
+    flow uses (that flow's ``config`` parameter, so its deployment's form shows only those); a
+    ``RunConfig`` or a wider view validates into it (attributes are read, the other sections
+    dropped)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+
+class RunConfig(RunView):
     """One pipeline run; fields in the order a person fills a form: what to render, how to
     train, how to evaluate, then the rest."""
 
@@ -248,3 +262,39 @@ class RunConfig(StrictModel):
     patches: PatchConfig = PatchConfig()
     work_dir: str = Field("runs", description="outputs go to WORK_DIR/NAME/")
     kind: Literal["run_config"] = "run_config"
+
+
+#: The sections of a run config (what a view picks from).
+SECTIONS = ("dataset", "training", "evaluation", "patches")
+
+
+@functools.cache
+def run_view(*sections: str) -> type[RunView]:
+    """The view of ``RunConfig`` holding ``sections`` (in that order), then ``name``, ``work_dir``
+    and ``kind``: the sections first, so a form starts with what the run does."""
+    unknown = set(sections) - set(SECTIONS)
+    if unknown:
+        raise ValueError(f"not sections of a run config: {sorted(unknown)}")
+    fields = {f: (RunConfig.model_fields[f].annotation, copy.copy(RunConfig.model_fields[f]))
+              for f in (*sections, "name", "work_dir", "kind")}
+    title = "".join(s.title() for s in sections) + "Run" if sections else "RunLocation"
+    doc = (f"The run's {', '.join(sections)} settings, and where its outputs go (WORK_DIR/NAME/)." if sections
+           else "Where the run's outputs are (WORK_DIR/NAME/).")
+    return create_model(title, __base__=RunView, __doc__=doc, **fields)
+
+
+def validate_view(doc: dict[str, Any]) -> RunView:
+    """``doc`` (a flow's ``config`` parameter, as JSON) validated as the view of the sections it
+    holds: every check of those sections' models, cross-field ones included. pydantic's
+    ValidationError otherwise."""
+    return run_view(*[s for s in SECTIONS if s in doc]).model_validate(doc)
+
+
+#: The ``config`` parameter of each flow that takes one (run-pipeline takes the whole RunConfig).
+DatasetRun = run_view("dataset")  #: generate-dataset, render-references
+PatchesRun = run_view("patches")  #: extract-patches
+TrainingRun = run_view("training")  #: train
+ScheduledTrainingRun = run_view("patches", "training")  #: scheduled-training
+EvaluationRun = run_view("evaluation", "training")  #: evaluate (training: the base of the size sweep)
+NightlyRun = run_view("dataset", "evaluation", "training")  #: nightly-evaluation
+RunLocation = run_view()  #: denoise-store: the run whose model and store it defaults to

@@ -52,8 +52,9 @@ def _pools(names: list[str]) -> list[str]:
 
 def serve(
     config: Path | None = typer.Option(None, "--config", help="run config that prefills every deployment's "
-                                       "parameter form and feeds the schedules (without it the "
-                                       "schedules are registered inactive)"),
+                                       "parameter form (the sections each uses) and feeds the schedules"),
+    schedules: str = typer.Option("off", "--schedules", help="on: the nightly-evaluation and scheduled-training "
+                                  "schedules run (needs --config); off: they are registered paused"),
     runs_dir: Path | None = typer.Option(None, "--runs-dir", help="work_dir of the --config defaults instead "
                                          "of the config's own (e.g. a shared volume)"),
     pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
@@ -99,7 +100,12 @@ def serve(
     pools = _pools(pool)
     if render_pool not in POOLS:
         fail(f"--render-pool: {render_pool!r} is not a pool; use {' or '.join(POOLS)}")
-    defaults = load_run_config(config, "mcdp serve") if config is not None else None
+    if schedules not in ("on", "off"):
+        fail(f"--schedules: {schedules!r} is neither on nor off")
+    if schedules == "on" and config is None:
+        fail("--schedules on: the scheduled runs need a run config; give --config")
+    # resolved first, so the config's relative paths are absolute wherever a flow run starts
+    defaults = load_run_config(config.resolve(), "mcdp serve") if config is not None else None
     if runs_dir is not None:
         if defaults is None:
             fail("--runs-dir: it replaces the work_dir of --config; give --config too")
@@ -115,12 +121,13 @@ def serve(
     if register:
         names = asyncio.run(register_all(
             defaults, render_pool=render_pool, nightly_cron=nightly_cron, training_cron=training_cron,
-            working_dir=str(workdir.resolve()), gpu_slots=gpu_slots or max(infra.visible_gpus(), 1),
-            resubmissions=resubmissions, zombie_after_s=zombie_after, say=say))
+            schedules=schedules == "on", working_dir=str(workdir.resolve()),
+            gpu_slots=gpu_slots or max(infra.visible_gpus(), 1), resubmissions=resubmissions,
+            zombie_after_s=zombie_after, say=say))
         say(f"[green]registered[/] {len(names)} deployments on {url}")
-        if defaults is None:
-            say("[yellow]note[/]: no --config, so the nightly-evaluation and scheduled-training "
-                "schedules are inactive")
+        if schedules == "off":
+            say("[yellow]note[/]: the nightly-evaluation and scheduled-training schedules are paused "
+                "(`--schedules on` runs them)")
     for root in scene_root:
         if not root.is_dir():
             say(f"[yellow]note[/]: --scene-root {root} is not a directory (yet); scenes under it are allowed")

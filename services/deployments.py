@@ -83,24 +83,25 @@ def pool_of(spec: DeploymentSpec, render_pool: Pool) -> str:
 
 
 async def build(defaults: RunConfig | None, *, render_pool: Pool = "cpu", nightly_cron: str = NIGHTLY_CRON,
-                training_cron: str = TRAINING_CRON, working_dir: str) -> list[tuple[DeploymentSpec, Any]]:
+                training_cron: str = TRAINING_CRON, schedules: bool = False,
+                working_dir: str) -> list[tuple[DeploymentSpec, Any]]:
     """(spec, RunnerDeployment) for every entry of ``DEPLOYMENTS``: module entrypoints (the project
     is installed where workers run), typed parameter forms whose ``config`` (where the flow has
-    one) defaults to ``defaults`` (the fields it sets, so that the flow's own defaults are not
-    sent as set values), parameter schemas enforced by the server, flow runs started
-    in ``working_dir``. Without ``defaults`` the schedules are created inactive."""
-    import inspect
-
+    one: the sections it uses) defaults to what ``defaults`` sets of them
+    (``services.served.served_config``), parameter schemas enforced by the server, flow runs
+    started in ``working_dir``. The schedules are active with ``schedules``, else paused."""
     from prefect.deployments.runner import EntrypointType
     from prefect.schedules import Cron
+
+    from services.served import config_view, served_config
 
     crons = {"nightly": nightly_cron, "training": training_cron}
     out = []
     for spec in DEPLOYMENTS.values():
         flow = spec.flow()
-        takes_config = "config" in inspect.signature(flow.fn).parameters
-        params = {"config": defaults.model_dump(mode="json", exclude_unset=True)} if defaults is not None and takes_config else {}
-        schedule = (Cron(crons[spec.schedule], timezone="UTC", active=defaults is not None, slug=spec.schedule)
+        view = config_view(flow)
+        params = {"config": served_config(defaults, view)} if defaults is not None and view else {}
+        schedule = (Cron(crons[spec.schedule], timezone="UTC", active=schedules, slug=spec.schedule)
                     if spec.schedule else None)
         out.append((spec, await flow.ato_deployment(
             name=spec.name, description=spec.description, parameters=params,

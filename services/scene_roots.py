@@ -10,8 +10,8 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from schemas.io import SpecError, load
-from schemas.run import RunConfig
+from schemas.io import SpecError, load, space_file
+from schemas.run import RunView
 from schemas.spec import PerturbationSpace
 
 
@@ -43,14 +43,15 @@ def _spaces(model: BaseModel, base: Path) -> Iterator[tuple[str, PerturbationSpa
     if isinstance(model, PerturbationSpace):
         yield "", model
         return
-    if not isinstance(model, RunConfig):
+    if not isinstance(model, RunView):  # a run config, or a view of one (a served flow's config)
         return
-    for n, entry in enumerate(model.dataset.spaces):
+    dataset, evaluation = getattr(model, "dataset", None), getattr(model, "evaluation", None)
+    for n, entry in enumerate(dataset.spaces if dataset else []):
         yield f"dataset.spaces.{n}.space", entry.space if isinstance(entry.space, PerturbationSpace) \
-            else base / entry.space
+            else space_file(entry.space, base)
     from pipeline.evaluate.heldout_spaces import resolve_path
 
-    for n, name in enumerate(model.evaluation.held_out_spaces or []):
+    for n, name in enumerate(evaluation.held_out_spaces or [] if evaluation else []):
         found, _ = resolve_path(name, base)
         yield f"evaluation.held_out_spaces.{n}", found or base / name
 

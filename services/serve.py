@@ -25,7 +25,7 @@ HEARTBEAT_ENV = "PREFECT_FLOWS_HEARTBEAT_FREQUENCY"
 
 
 async def register(defaults: RunConfig | None, *, render_pool: Pool, nightly_cron: str, training_cron: str,
-                   working_dir: str, gpu_slots: int, resubmissions: int, zombie_after_s: float,
+                   schedules: bool, working_dir: str, gpu_slots: int, resubmissions: int, zombie_after_s: float,
                    say: Callable[[str], None]) -> list[str]:
     """Create the work pools and the ``gpu`` limit if missing, apply every deployment, create or
     update the automations; returns the deployments' full names."""
@@ -38,7 +38,8 @@ async def register(defaults: RunConfig | None, *, render_pool: Pool, nightly_cro
     names: list[str] = []
     resumable: list[UUID] = []
     for spec, dep in await deployments.build(defaults, render_pool=render_pool, nightly_cron=nightly_cron,
-                                             training_cron=training_cron, working_dir=working_dir):
+                                             training_cron=training_cron, schedules=schedules,
+                                             working_dir=working_dir):
         deployment_id = await dep.aapply()
         names.append(f"{dep.flow_name}/{dep.name}")
         if spec.resumable:

@@ -15,6 +15,7 @@ from schemas.io import SpecError, parse
 from schemas.run import DatasetConfig, RunConfig
 from schemas.spec import PerturbationSpace
 from services.deployments import DeploymentSpec
+from services.served import served_config
 
 CONFIG_PREFIX = "config."
 
@@ -84,11 +85,12 @@ def _typed(name: str, annotation: Any, raw: str) -> Any:
 
 def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, source: str) -> dict[str, Any]:
     """JSON parameters for a run of ``deployment``: ``config`` with every
-    ``config.SECTION.FIELD=VALUE`` applied (VALUE read as JSON when it parses) and the flow's
-    other parameters; SpecError naming the bad field or parameter, like `mcdp validate`. Only
-    fields the user set travel: the flow fills the rest with its defaults, so a default never
-    reaches it as a set value (a fine-tuned network takes its architecture from its checkpoint
-    unless the user set one)."""
+    ``config.SECTION.FIELD=VALUE`` applied (VALUE read as JSON when it parses), cut to the
+    sections the flow takes, and the flow's other parameters; SpecError naming the bad field or
+    parameter, like `mcdp validate`. Only fields the user set travel
+    (``services.served.served_config``): the flow fills the rest with its defaults, so a default
+    never reaches it as a set value (a fine-tuned network takes its architecture from its
+    checkpoint unless the user set one)."""
     given = parse_pairs(pairs)
     doc = config.model_dump(mode="json", exclude_unset=True)
     for key in [k for k in given if k.startswith(CONFIG_PREFIX)]:
@@ -101,8 +103,8 @@ def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, 
         takes = f"{', '.join(others)} and config.SECTION.FIELD" if others else "only config.SECTION.FIELD"
         raise SpecError(f"--param {', '.join(unknown)}: {deployment.name} takes {takes}")
     hints = typing.get_type_hints(flow.fn)
-    checked = parse(doc, source, RunConfig).model_dump(mode="json", exclude_unset=True)
-    params = {"config": checked} if "config" in known else {}
+    checked = parse(doc, source, RunConfig)
+    params = {"config": served_config(checked, hints["config"])} if "config" in known else {}
     params.update({name: _typed(name, hints[name], raw) for name, raw in given.items()})
     return params
 

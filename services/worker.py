@@ -16,7 +16,7 @@ from prefect.workers.process import ProcessWorker, ProcessWorkerResult
 from pydantic import ValidationError
 
 from schemas.io import format_validation_error
-from schemas.run import RunConfig
+from schemas.run import validate_view
 from services.scene_roots import scene_problems
 
 
@@ -37,13 +37,14 @@ class _PidRecorder:
 
 
 def admission_problems(parameters: dict[str, Any], scene_roots: Sequence[Path], base: Path) -> list[str]:
-    """Why a flow run with ``parameters`` must not start here: its ``config`` does not validate,
-    or names a scene that is neither built in nor under ``scene_roots`` (relative paths resolve
-    against ``base``, where the run would start). Empty when it may start."""
-    if "config" not in parameters:
+    """Why a flow run with ``parameters`` must not start here: its ``config`` does not validate
+    (as the view of the sections it holds), or names a scene that is neither built in nor under
+    ``scene_roots`` (relative paths resolve against ``base``, where the run would start). Empty
+    when it may start."""
+    if not isinstance(parameters.get("config"), dict):
         return []
     try:
-        config = RunConfig.model_validate(parameters["config"])
+        config = validate_view(parameters["config"])
     except ValidationError as exc:
         return format_validation_error(exc, "config").splitlines()
     return [f"config.{p}" for p in scene_problems(config, scene_roots, base)]

@@ -18,8 +18,8 @@ from pipeline.dataset import PlannedItem, build_dataset, open_store
 from pipeline.dataset import workers as render_workers
 from pipeline.flows.scaling import dask_address, gpu_placement, gpu_slot, is_cuda, task_runner
 from pipeline.paths import RunPaths
-from schemas.io import load
-from schemas.run import DatasetConfig, RunConfig
+from schemas.io import load, space_file
+from schemas.run import DatasetConfig, DatasetRun
 from schemas.spec import PerturbationSpace
 
 #: Render tasks in flight on a Dask cluster (its workers pull them as they free up).
@@ -34,9 +34,10 @@ def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu
 
 
 def _loaded(cfg: DatasetConfig) -> DatasetConfig:
-    """``cfg`` with every space given as a path (typed into a form) loaded where the flow runs."""
+    """``cfg`` with every space given by name or path (a form's choice) loaded where the flow runs."""
     spaces = [e if isinstance(e.space, PerturbationSpace)
-              else e.model_copy(update={"space": load(e.space, PerturbationSpace)}) for e in cfg.spaces]
+              else e.model_copy(update={"space": load(space_file(e.space, "."), PerturbationSpace)})
+              for e in cfg.spaces]
     return cfg.model_copy(update={"spaces": spaces})
 
 
@@ -56,7 +57,7 @@ def _windowed(window: int, gpu: bool):
 
 
 @flow(name="generate-dataset", log_prints=True, task_runner=task_runner())
-def generate_dataset(config: RunConfig, store_path: str | None = None, workers: int | None = None) -> str:
+def generate_dataset(config: DatasetRun, store_path: str | None = None, workers: int | None = None) -> str:
     """Render every missing item of ``config.dataset`` into the store (default
     WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
     ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask cluster);

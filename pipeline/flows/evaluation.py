@@ -32,7 +32,7 @@ from pipeline.store import DatasetStore
 from pipeline.train.device import resolve_device
 from pipeline.train.loop import CHECKPOINT_NAME, train
 from schemas.report import EvaluationReport
-from schemas.run import DatasetConfig, EvaluationConfig, RunConfig, TrainingConfig
+from schemas.run import DatasetConfig, EvaluationConfig, EvaluationRun, NightlyRun, TrainingConfig
 
 HISTORY_DIR = "nightly"
 
@@ -92,7 +92,7 @@ def _held_out(store_path: str, cfg: EvaluationConfig) -> str | None:
     return build_dataset(path, dataset, _held_out_runner(is_cuda(str(store.attrs.get("variant", "")))))
 
 
-def _sweep(config: RunConfig, out_dir: str) -> dict[str, str]:
+def _sweep(config: EvaluationRun, out_dir: str) -> dict[str, str]:
     """Train every model of the size sweep (``train-sweep`` tasks) on the run's patches."""
     grid = config.evaluation.model_sweep
     if not grid.enabled:
@@ -106,7 +106,7 @@ def _sweep(config: RunConfig, out_dir: str) -> dict[str, str]:
 
 
 @flow(name="evaluate-model")
-def evaluate_model(config: RunConfig, model_path: str | None = None, store_path: str | None = None,
+def evaluate_model(config: EvaluationRun, model_path: str | None = None, store_path: str | None = None,
                    out_dir: str | None = None) -> dict[str, str]:
     """Evaluate ``model_path`` (default: the run's trained checkpoint) on the store's test items
     (default: the run's store) and the held-out items; returns the report paths."""
@@ -121,7 +121,7 @@ def evaluate_model(config: RunConfig, model_path: str | None = None, store_path:
 
 
 @flow(name="nightly-evaluation")
-def nightly_evaluation(config: RunConfig, date: str | None = None) -> dict[str, str]:
+def nightly_evaluation(config: NightlyRun, date: str | None = None) -> dict[str, str]:
     """Evaluate the newest checkpoint under ``config.work_dir`` on the run's test set (rendered
     first if missing; the same items every night) and append the night (``date``, default
     today, UTC) to WORK_DIR/nightly/; returns the report paths and the history index."""

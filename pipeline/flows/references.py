@@ -5,10 +5,10 @@ from __future__ import annotations
 from prefect import flow
 
 from pipeline.flows.dataset import generate_dataset
-from schemas.run import RunConfig
+from schemas.run import DatasetRun
 
 
 @flow(name="render-references")
-def render_references(config: RunConfig, store_path: str | None = None) -> str:
+def render_references(config: DatasetRun, store_path: str | None = None) -> str:
     """Ensure every item of the store has its reference; returns the store path."""
     return generate_dataset(config, store_path=store_path)

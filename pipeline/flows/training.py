@@ -17,7 +17,7 @@ from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import read_checkpoint
 from pipeline.train.device import resolve_device
 from pipeline.train.loop import train
-from schemas.run import RunConfig, TrainingConfig
+from schemas.run import ScheduledTrainingRun, TrainingConfig, TrainingRun
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +44,7 @@ def validation_store(store_path: str) -> str | None:
 
 
 @flow(name="train-model")
-def train_model(config: RunConfig, patch_store: str | None = None, store_path: str | None = None) -> str:
+def train_model(config: TrainingRun, patch_store: str | None = None, store_path: str | None = None) -> str:
     """Train ``config.training`` on the patch store (default: the run's), validating on the
     dataset store's validation items (default: the run's store) for early stopping and
     ``best.pt``; resumes from the last checkpoint of the same configuration; returns the path of
@@ -55,7 +55,7 @@ def train_model(config: RunConfig, patch_store: str | None = None, store_path: s
 
 
 @flow(name="scheduled-training")
-def train_on_newest(config: RunConfig) -> dict[str, str]:
+def train_on_newest(config: ScheduledTrainingRun) -> dict[str, str]:
     """Extract patches (``config.patches``) from the newest complete dataset under
     ``config.work_dir`` and train ``config.training`` on them into the run's model directory;
     returns {store, patches, model}."""
