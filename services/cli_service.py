@@ -1,4 +1,4 @@
-"""`mcdp serve | submit | status | cancel`: the pipeline as a service on a Prefect server
+"""`mcdp server | serve | submit | status | cancel`: the pipeline as a service on a Prefect server
 (``PREFECT_API_URL``)."""
 from __future__ import annotations
 
@@ -27,12 +27,31 @@ NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`
 STATES_HELP = "exit code: 0 Completed, 1 Failed, 3 Cancelled, 4 Crashed"
 
 
-def _api(quiet_logs: bool = True) -> str:
-    from services.env import configure_client
+def _api(quiet_logs: bool = True, reachable: bool = True) -> str:
+    """The API URL, checked to be a Prefect API (exit 5 naming what answered otherwise);
+    ``reachable=False``: a server that does not answer yet is let through (workers wait for it)."""
+    import httpx
 
-    url = configure_client(quiet_logs)
+    from services.env import SecretFileError, configure_client
+    from services.errors import EXIT_SERVER
+    from services.probe import not_an_api
+
+    try:
+        url = configure_client(quiet_logs)
+    except SecretFileError as exc:
+        fail(str(exc))
     if url is None:
         fail(NO_SERVER)
+    try:
+        problem = not_an_api(url)
+    except httpx.RequestError:
+        if reachable:
+            raise
+        err.print(f"[yellow]note[/]: the Prefect server at {url} does not answer yet; the workers keep trying "
+                  "(/health answers 503 until they poll)", highlight=False)
+        return url
+    if problem:
+        fail(problem, EXIT_SERVER)
     return url
 
 
@@ -110,7 +129,7 @@ def serve(
         if defaults is None:
             fail("--runs-dir: it replaces the work_dir of --config; give --config too")
         defaults = defaults.model_copy(update={"work_dir": str(runs_dir)})
-    url = _api(quiet_logs=False)
+    url = _api(quiet_logs=False, reachable=register)
     from services import infra
     from services.serve import polling, serve_http, until_signal
     from services.serve import register as register_all
@@ -214,10 +233,10 @@ def status(run_id: str = typer.Argument(..., help="flow run id")) -> None:
         nodes = asyncio.run(read_tree(rid))
     except ObjectNotFound:
         fail(f"no flow run {rid} on the server", 1)
-    table = Table("flow", "run", "state", "task runs")
+    table = Table("flow", "run", "state", "run time", "task runs")
     for n in nodes:
         tasks = ", ".join(f"{k.lower()} {v}" for k, v in sorted(n.tasks.items())) or "-"
-        table.add_row(n.label, n.run.name, n.state, tasks)
+        table.add_row(n.label, n.run.name, n.state, n.run_time, tasks)
     err.print(table)
     err.print(run_url(rid), highlight=False)
     print(json.dumps({"flow_run_id": str(rid), "state": nodes[0].state, "url": run_url(rid),
@@ -244,7 +263,27 @@ def cancel(run_id: str = typer.Argument(..., help="flow run id")) -> None:
     err.print(f"[green]cancelling[/] flow run {rid}")
 
 
+def server(host: str = typer.Option("127.0.0.1", "--host", help="address to listen on (0.0.0.0: every "
+                                   "interface)"),
+           port: int = typer.Option(4200, "--port", min=1, max=65535)) -> None:
+    """Run the Prefect server (API, UI, scheduler and the other services) with mcdp's check on new
+    flow runs: an mcdp deployment's run whose config breaks a rule of the models (cross-field
+    ones included) is refused (422, the field named) and never created.
+
+    Settings are Prefect's (PREFECT_SERVER_*: database, auth string, retention); secrets may come
+    from files (PREFECT_SERVER_DATABASE_PASSWORD_FILE, PREFECT_SERVER_API_AUTH_STRING_FILE)."""
+    from services.env import SecretFileError, load_secret_files
+
+    try:
+        load_secret_files()
+    except SecretFileError as exc:
+        fail(str(exc))
+    from services.api_server import run
+
+    run(host, port)
+
+
 def register(app: typer.Typer) -> None:
-    for command in (serve, submit, status, cancel):
+    for command in (server, serve, submit, status, cancel):
         app.command()(command)
 

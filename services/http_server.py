@@ -11,6 +11,8 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 FILES_PREFIX = "/files/"
+#: Its ``Server`` header, by which `mcdp` tells it apart from a Prefect API (``services.probe``).
+SERVER_NAME = "mcdp-serve"
 #: What /files/ serves: reports, their images and data; never stores, checkpoints or configs.
 SERVED_SUFFIXES = frozenset({".html", ".json", ".png", ".jpg", ".jpeg", ".svg", ".css", ".js", ".csv", ".txt"})
 
@@ -23,6 +25,9 @@ class _Handler(SimpleHTTPRequestHandler):
     def _served(self, local: Path) -> bool:
         return (local.suffix.lower() in SERVED_SUFFIXES and local.is_file()
                 and local.resolve().is_relative_to(Path(self.directory).resolve()))
+
+    def version_string(self) -> str:
+        return SERVER_NAME
 
     def log_message(self, format: str, *args) -> None:  # noqa: A002 - the base class's name
         pass

@@ -19,7 +19,7 @@ from prefect.client.schemas.responses import SetStateStatus
 from prefect.settings import PREFECT_UI_URL
 from prefect.states import Cancelling
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn
 
 #: Process exit code for each final flow-run state (2 stays "invalid input").
 EXIT_CODES: dict[StateType, int] = {StateType.COMPLETED: 0, StateType.FAILED: 1,
@@ -29,6 +29,14 @@ EXIT_CODES: dict[StateType, int] = {StateType.COMPLETED: 0, StateType.FAILED: 1,
 def run_url(run_id: UUID | str) -> str:
     """The flow run's page in the Prefect UI."""
     return f"{str(PREFECT_UI_URL.value()).rstrip('/')}/runs/flow-run/{run_id}"
+
+
+def duration(seconds: float) -> str:
+    """``3.2s``, ``1m26s``, ``2h05m``."""
+    if seconds < 60:
+        return f"{seconds:.1f}s"
+    minutes = int(seconds // 60)
+    return f"{minutes}m{int(seconds % 60):02d}s" if minutes < 60 else f"{minutes // 60}h{minutes % 60:02d}m"
 
 
 def exit_code(state: StateType | None) -> int:
@@ -53,12 +61,18 @@ class RunNode:
         return "  " * self.depth + self.flow_name
 
     @property
+    def run_time(self) -> str:
+        """The run's own time in a Running state, as the server counts it (not the time since it
+        was submitted: waiting for a worker and starting its process are not in it)."""
+        return duration(self.run.estimated_run_time.total_seconds())
+
+    @property
     def done(self) -> int:
         return sum(n for s, n in self.tasks.items() if s in ("COMPLETED", "FAILED", "CRASHED", "CANCELLED"))
 
     def as_dict(self) -> dict:
         return {"id": str(self.run.id), "flow": self.flow_name, "name": self.run.name, "state": self.state,
-                "tasks": dict(self.tasks)}
+                "tasks": dict(self.tasks), "run_time_s": round(self.run.estimated_run_time.total_seconds(), 3)}
 
 
 async def snapshot(client: PrefectClient, run_id: UUID, flow_names: dict[UUID, str]) -> list[RunNode]:
@@ -106,13 +120,14 @@ async def read_tree(run_id: UUID) -> list[RunNode]:
 
 
 async def follow(run_id: UUID, console: Console, poll_s: float = 1.0) -> list[RunNode]:
-    """Show one progress bar per flow run of the tree (its task runs done / known) and a line
-    at each state change, until the root run reaches a final state; returns the last tree."""
+    """Show one progress bar per flow run of the tree (its task runs done / known, its own run
+    time) and a line at each state change (with the run time at a final one), until the root run
+    reaches a final state; returns the last tree."""
     flow_names: dict[UUID, str] = {}
     seen: dict[UUID, str] = {}
     rows: dict[UUID, TaskID] = {}
     columns = (TextColumn("{task.description:<24}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("{task.fields[state]:<10}"), TimeElapsedColumn())
+               TextColumn("{task.fields[state]:<10}"), TextColumn("{task.fields[took]:>7}"))
     async with get_client() as client:
         with Progress(*columns, console=console) as bars:
             while True:
@@ -120,12 +135,14 @@ async def follow(run_id: UUID, console: Console, poll_s: float = 1.0) -> list[Ru
                 for n in nodes:
                     total = max(sum(n.tasks.values()), 1)
                     if n.run.id not in rows:
-                        rows[n.run.id] = bars.add_task(n.label, total=total, state=n.state)
-                    bars.update(rows[n.run.id], completed=n.done, total=total, state=n.state)
+                        rows[n.run.id] = bars.add_task(n.label, total=total, state=n.state, took=n.run_time)
+                    bars.update(rows[n.run.id], completed=n.done, total=total, state=n.state, took=n.run_time)
                 for n in sorted(nodes, key=lambda n: -n.depth):  # a subflow's news before its parent's
                     if seen.get(n.run.id) != n.state:
                         seen[n.run.id] = n.state
-                        bars.console.print(f"{n.flow_name}: {n.state}", highlight=False)
+                        final = n.run.state is not None and n.run.state.is_final()
+                        bars.console.print(f"{n.flow_name}: {n.state}" + (f" in {n.run_time}" if final else ""),
+                                           highlight=False)
                 if nodes[0].run.state is not None and nodes[0].run.state.is_final():
                     return nodes
                 await asyncio.sleep(poll_s)

@@ -102,7 +102,13 @@ async def until_signal() -> None:
     await stop.wait()
 
 
+#: A worker is healthy while the API answered one of its polls within this many polling
+#: intervals (the loop's jitter of up to 30 % and the poll's own time fit in the second).
+HEALTHY_WITHIN_INTERVALS = 2
+
+
 def polling(workers: Sequence[McdpWorker]) -> bool:
-    """True while every worker polls its pool (Prefect's own health rule)."""
-    interval = PREFECT_WORKER_QUERY_SECONDS.value()
-    return all(not w.draining and w.is_worker_still_polling(interval) for w in workers)
+    """True while every worker takes work and the API answered its last poll in time (so a
+    worker that cannot reach the server, or whose loop stopped, is unhealthy)."""
+    window = HEALTHY_WITHIN_INTERVALS * PREFECT_WORKER_QUERY_SECONDS.value()
+    return all(not w.draining and w.polled_within(window) for w in workers)

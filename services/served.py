@@ -7,8 +7,10 @@ from __future__ import annotations
 import typing
 from typing import Any
 
-from schemas.io import load, space_file
-from schemas.run import RunConfig, RunView
+from pydantic import ValidationError
+
+from schemas.io import format_validation_error, load, space_file
+from schemas.run import RunConfig, RunView, validate_view
 from schemas.spec import BuiltinScene, PerturbationSpace
 
 
@@ -35,3 +37,27 @@ def served_config(config: RunConfig, view: type[RunView]) -> dict[str, Any]:
         if isinstance(entry.space, PerturbationSpace) and (name := _shipped_name(entry.space)):
             served["space"] = name
     return doc
+
+
+def config_problems(parameters: dict[str, Any]) -> list[str]:
+    """One ``config: field: problem`` line per reason the flow-run ``parameters`` (JSON, as the
+    server holds them) must not run: their ``config`` does not validate as the view of the
+    sections it holds. Values the server fills in later (``__prefect_kind`` placeholders: Jinja,
+    workspace variables) are left to the flow. Empty when it may run."""
+    from prefect.utilities.schema_tools.hydration import HydrationContext, Placeholder, hydrate
+
+    config = hydrate({"config": parameters.get("config")}, HydrationContext())["config"]
+    if not isinstance(config, dict) or _holds(config, Placeholder):
+        return []
+    try:
+        validate_view(config)
+    except ValidationError as exc:
+        return format_validation_error(exc, "config").splitlines()
+    return []
+
+
+def _holds(node: Any, kind: type) -> bool:
+    if isinstance(node, kind):
+        return True
+    children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+    return any(_holds(child, kind) for child in children)

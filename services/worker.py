@@ -1,8 +1,10 @@
 """The process worker `mcdp serve` runs: it refuses a flow run whose parameters would not
 validate or name a scene outside the server's scene roots before starting any process, can
-stop taking work (``draining``) and knows its in-flight flow runs (for ``services.drain``)."""
+stop taking work (``draining``), knows its in-flight flow runs (for ``services.drain``) and
+when it last reached the API (for ``/health``)."""
 from __future__ import annotations
 
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -13,11 +15,10 @@ from uuid import UUID
 from prefect.client.schemas.objects import FlowRun
 from prefect.states import Failed
 from prefect.workers.process import ProcessWorker, ProcessWorkerResult
-from pydantic import ValidationError
 
-from schemas.io import format_validation_error
 from schemas.run import validate_view
 from services.scene_roots import scene_problems
+from services.served import config_problems
 
 
 class _PidRecorder:
@@ -41,13 +42,10 @@ def admission_problems(parameters: dict[str, Any], scene_roots: Sequence[Path], 
     (as the view of the sections it holds), or names a scene that is neither built in nor under
     ``scene_roots`` (relative paths resolve against ``base``, where the run would start). Empty
     when it may start."""
-    if not isinstance(parameters.get("config"), dict):
-        return []
-    try:
-        config = validate_view(parameters["config"])
-    except ValidationError as exc:
-        return format_validation_error(exc, "config").splitlines()
-    return [f"config.{p}" for p in scene_problems(config, scene_roots, base)]
+    problems = config_problems(parameters)
+    if problems or not isinstance(parameters.get("config"), dict):
+        return problems
+    return [f"config.{p}" for p in scene_problems(validate_view(parameters["config"]), scene_roots, base)]
 
 
 @dataclass
@@ -71,11 +69,21 @@ with warnings.catch_warnings():
             self.scene_roots = list(scene_roots)
             self.draining = False
             self.in_flight: dict[UUID, InFlight] = {}
+            self.last_poll: float | None = None  #: time.monotonic() of the last poll the API answered
 
         async def get_and_submit_flow_runs(self):  # type: ignore[override]
             if self.draining:
                 return []
             return await super().get_and_submit_flow_runs()
+
+        async def _get_scheduled_flow_runs(self):  # the one call of a poll to the API
+            runs = await super()._get_scheduled_flow_runs()
+            self.last_poll = time.monotonic()
+            return runs
+
+        def polled_within(self, seconds: float) -> bool:
+            """True when the API answered a poll of this worker in the last ``seconds``."""
+            return self.last_poll is not None and time.monotonic() - self.last_poll <= seconds
 
         async def run(self, flow_run, configuration, task_status=None):  # type: ignore[override]
             base = Path(configuration.working_dir or Path.cwd())
