@@ -44,14 +44,14 @@ class ReferenceSettings(StrictModel):
     each item's estimate as the noise floor."""
 
     kind: Literal["path_traced", "nfor"] = "nfor"
-    rel_mse_threshold: float | None = Field(5e-4, gt=0, description="target relMSE of path-traced references "
-                                                                  "(null: a fixed reference_spp)")
-    max_spp: int = Field(8192, ge=2, description=f"cap on an adaptive reference's total spp (at most "
-                                                 f"{MAX_REFERENCE_SPP})")
-    probe_resolution: int = Field(32, ge=8, le=1024, description="width in pixels of the spp probes")
-    nfor_spp_factor: int = Field(2, ge=1, le=16, description="NFOR-style references: spp as a multiple of the top "
-                                                            "rung's full spp (2, the thesis's, by default; "
-                                                            "benchmarks/references.py measures cost and error)")
+    # titles, not descriptions: one line each in a form
+    rel_mse_threshold: float | None = Field(5e-4, gt=0, title="Target relMSE of path-traced references (null: a "
+                                                            "fixed reference_spp)")
+    max_spp: int = Field(8192, ge=2, title=f"Most total spp of an adaptive reference (at most {MAX_REFERENCE_SPP})")
+    probe_resolution: int = Field(32, ge=8, le=1024, title="Width in pixels of the spp probes")
+    nfor_spp_factor: int = Field(2, ge=1, le=16, title="NFOR-style references: spp as a multiple of the top rung's "
+                                                      "full spp (2, the thesis's; benchmarks/references.py measures "
+                                                      "cost and error)")
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""
@@ -69,13 +69,14 @@ class RenderSettings(StrictModel):
     path-traced reference's total spp for validation items (and training items, by default);
     ``reference`` chooses NFOR-style or adaptive-spp references instead."""
 
-    width: int = Field(64, ge=8, le=8192)
-    height: int = Field(64, ge=8, le=8192)
+    width: int = Field(64, ge=8, le=8192, title="Width (px)")
+    height: int = Field(64, ge=8, le=8192, title="Height (px)")
     spp_ladder: list[int] = Field(default_factory=lambda: [1, 2, 4, 8, 16, 32], min_length=1, max_length=17,
-                                  description=f"per-half spp of each rung (at most {MAX_LADDER_SPP})")
+                                  title=f"Spp ladder: per-half spp of each rung (at most {MAX_LADDER_SPP})")
     max_depth: int = Field(8, ge=1, le=64)
-    reference_spp: int = Field(1024, ge=2, description=f"at most {MAX_REFERENCE_SPP}")
-    reference: ReferenceSettings = ReferenceSettings()
+    reference_spp: int = Field(1024, ge=2, title=f"Reference spp (at most {MAX_REFERENCE_SPP})")
+    reference: ReferenceSettings = Field(ReferenceSettings(), description="training items: NFOR-style or path "
+                                         "traced; validation and test items: path traced to a target relMSE")
 
     @field_validator("spp_ladder")
     @classmethod

@@ -5,7 +5,8 @@ import copy
 import functools
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, create_model, model_validator
+from pydantic import ConfigDict, Field, GetJsonSchemaHandler, create_model, model_validator
+from pydantic.json_schema import JsonSchemaValue
 
 from schemas.base import StrictModel
 from schemas.render import RenderSettings
@@ -26,12 +27,13 @@ class SpaceItems(StrictModel):
     space: (Annotated[BuiltinScene, Field(title="built-in scene")]
             | Annotated[str, Field(title="space file", min_length=1)]
             | Annotated[PerturbationSpace, Field(title="inline space")]) = Field(
-        description="a built-in scene (its shipped space, configs/perturbations/SCENE.yaml), a space YAML/JSON file "
-                    "(relative: to the config file) or an inline space")
-    train_count: int = Field(6, ge=0, le=MAX_ITEMS, description="training items (patches come from these)")
+        title="Space: a built-in scene's (configs/perturbations/SCENE.yaml), a space file (relative: to the config "
+              "file) or inline")
+    # titles, not descriptions, say what each count is for: one line each in a form
+    train_count: int = Field(6, ge=0, le=MAX_ITEMS, title="Train items (patches come from these)")
     validation_count: int = Field(1, ge=0, le=MAX_ITEMS,
-                                  description="validation items (early stopping, best checkpoint, model selection)")
-    test_count: int = Field(2, ge=0, le=MAX_ITEMS, description="test items (reported on, never selected on)")
+                                  title="Validation items (early stopping, best checkpoint, model selection)")
+    test_count: int = Field(2, ge=0, le=MAX_ITEMS, title="Test items (reported on, never selected on)")
 
     @model_validator(mode="after")
     def _some(self) -> SpaceItems:
@@ -47,14 +49,19 @@ class SpaceItems(StrictModel):
         return getattr(self, f"{split}_count")
 
 
+#: The keys of the one-space shorthand of a dataset (``SpaceItems``' fields).
+ONE_SPACE = ("space", *(f"{s}_count" for s in SPLITS))
+
+
 class DatasetConfig(StrictModel):
     """The items of every space in ``spaces``, numbered space by space in list order and, within a
     space, train items first, then validation, then test. Appending a space keeps every existing
     item's index (a finished dataset then renders only the new items). ``space`` plus the counts
     is shorthand for a one-space list."""
 
-    spaces: list[SpaceItems] = Field(min_length=1, max_length=256)
-    render: RenderSettings = RenderSettings()
+    spaces: list[SpaceItems] = Field(min_length=1, max_length=256, description="several scenes: a space and its "
+                                     "counts each (one scene: space and the counts above)")
+    render: RenderSettings = Field(RenderSettings(), description="resolution and samples of every item")
 
     @model_validator(mode="before")
     @classmethod
@@ -63,8 +70,21 @@ class DatasetConfig(StrictModel):
             if "spaces" in data:
                 raise ValueError("give either space (one scene, with its counts) or spaces (a list), not both")
             data = dict(data)
-            data["spaces"] = [{k: data.pop(k) for k in ("space", *(f"{s}_count" for s in SPLITS)) if k in data}]
+            data["spaces"] = [{k: data.pop(k) for k in ONE_SPACE if k in data}]
         return data
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        """The JSON Schema (so the forms) offers the one-space shorthand first, ``space`` and its
+        counts, then ``render``, then ``spaces`` for several; which one is given is checked by the
+        model (``mcdp server`` and the flow run it)."""
+        schema = handler(core_schema)
+        own = handler.resolve_ref_schema(schema)
+        one = handler.resolve_ref_schema(handler(SpaceItems.__pydantic_core_schema__))["properties"]
+        own["properties"] = {**{k: one[k] for k in ONE_SPACE}, "render": own["properties"]["render"],
+                             "spaces": own["properties"]["spaces"]}
+        own.pop("required", None)
+        return schema
 
     def count(self, split: Split) -> int:
         """Items of ``split`` over every space."""
@@ -161,6 +181,19 @@ class TrainingConfig(StrictModel):
         """Pre-training plus fine-tuning steps."""
         return self.steps + self.finetune_steps
 
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        """The architecture fields carry no default in the JSON Schema: a form (the Prefect UI
+        fills every default it is given into the values it sends) then leaves them unset, so a
+        fine-tuned network keeps its checkpoint's; the default is in the description."""
+        schema = handler(core_schema)
+        for name in ARCHITECTURE_FIELDS:
+            prop = handler.resolve_ref_schema(schema)["properties"][name]
+            default = prop.pop("default")
+            prop["description"] = (f"{prop['description']}; " if "description" in prop else "") + \
+                f"unset: the checkpoint's when fine-tuning, else {default!r}"
+        return schema
+
 
 class ModelSpec(StrictModel):
     """A trained checkpoint to evaluate, under its method name."""
@@ -249,18 +282,28 @@ class RunView(StrictModel):
 
     model_config = ConfigDict(from_attributes=True)
 
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        """No section carries its whole default object in the JSON Schema (a form would send it
+        as set values); its fields' own defaults stay."""
+        schema = handler(core_schema)
+        for prop in handler.resolve_ref_schema(schema)["properties"].values():
+            if isinstance(prop.get("default"), dict):
+                del prop["default"]
+        return schema
+
 
 class RunConfig(RunView):
     """One pipeline run; fields in the order a person fills a form: what to render, how to
     train, how to evaluate, then the rest."""
 
     name: str = Field("run", pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$", max_length=100,
-                      description="a directory name under work_dir: letters, digits, _ . -, not starting with a dot")
-    dataset: DatasetConfig
-    training: TrainingConfig = TrainingConfig()
-    evaluation: EvaluationConfig = EvaluationConfig()
-    patches: PatchConfig = PatchConfig()
-    work_dir: str = Field("runs", description="outputs go to WORK_DIR/NAME/")
+                      title="Name: a directory under work_dir (letters, digits, _ . -, not starting with a dot)")
+    dataset: DatasetConfig = Field(description="what to render: scenes, items per split, render settings")
+    training: TrainingConfig = Field(TrainingConfig(), description="the denoiser and how to train it")
+    evaluation: EvaluationConfig = Field(EvaluationConfig(), description="methods, metrics and the report")
+    patches: PatchConfig = Field(PatchConfig(), description="training patches cut from the training items")
+    work_dir: str = Field("runs", title="Work dir: outputs go to WORK_DIR/NAME/")
     kind: Literal["run_config"] = "run_config"
 
 
@@ -270,17 +313,15 @@ SECTIONS = ("dataset", "training", "evaluation", "patches")
 
 @functools.cache
 def run_view(*sections: str) -> type[RunView]:
-    """The view of ``RunConfig`` holding ``sections`` (in that order), then ``name``, ``work_dir``
-    and ``kind``: the sections first, so a form starts with what the run does."""
+    """The view of ``RunConfig`` holding ``sections`` (in that order), then ``name`` and
+    ``work_dir``: the sections first, so a form starts with what the run does."""
     unknown = set(sections) - set(SECTIONS)
     if unknown:
         raise ValueError(f"not sections of a run config: {sorted(unknown)}")
     fields = {f: (RunConfig.model_fields[f].annotation, copy.copy(RunConfig.model_fields[f]))
-              for f in (*sections, "name", "work_dir", "kind")}
+              for f in (*sections, "name", "work_dir")}
     title = "".join(s.title() for s in sections) + "Run" if sections else "RunLocation"
-    doc = (f"The run's {', '.join(sections)} settings, and where its outputs go (WORK_DIR/NAME/)." if sections
-           else "Where the run's outputs are (WORK_DIR/NAME/).")
-    return create_model(title, __base__=RunView, __doc__=doc, **fields)
+    return create_model(title, __base__=RunView, **fields)
 
 
 def validate_view(doc: dict[str, Any]) -> RunView:

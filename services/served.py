@@ -1,7 +1,8 @@
 """What a run config becomes on the server: the ``config`` parameter of one flow, i.e. the
 fields of the flow's view (``schemas.run.run_view``) that the config sets, with every space that
 is a built-in scene's shipped space named by its scene (a form then shows a choice, not an
-inlined space, and the worker reads its own copy)."""
+inlined space, and the worker reads its own copy) and a one-space dataset in its shorthand
+(space and counts first); and the check a served config must pass (``config_problems``)."""
 from __future__ import annotations
 
 import typing
@@ -33,9 +34,14 @@ def served_config(config: RunConfig, view: type[RunView]) -> dict[str, Any]:
     has and ``config`` sets (a default never reaches the flow as a set value), shipped spaces by
     their scene's name."""
     doc = {k: v for k, v in config.model_dump(mode="json", exclude_unset=True).items() if k in view.model_fields}
-    for entry, served in zip(config.dataset.spaces, doc.get("dataset", {}).get("spaces", [])):
+    dataset = doc.get("dataset")
+    if dataset is None:
+        return doc
+    for entry, served in zip(config.dataset.spaces, dataset["spaces"]):
         if isinstance(entry.space, PerturbationSpace) and (name := _shipped_name(entry.space)):
             served["space"] = name
+    if len(dataset["spaces"]) == 1:  # the one-space shorthand, what a form shows first
+        doc["dataset"] = {**dataset.pop("spaces")[0], **dataset}
     return doc
 
 

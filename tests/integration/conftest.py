@@ -1,4 +1,4 @@
-"""A real Prefect server (SQLite in a temp PREFECT_HOME) with the deployments registered by
+"""A real Prefect server (`mcdp server`, SQLite in a temp PREFECT_HOME) with the deployments registered by
 `mcdp serve --no-work`, started once for the integration tests; `mcdp serve --no-register`
 workers started per module (``served``) or per test (``start_worker``), each in its own session
 so that a test can stop it, or kill it with everything it started."""
@@ -124,15 +124,16 @@ class Server:
 
 
 def start_server(home: Path, extra_env: dict[str, str] | None = None) -> tuple[subprocess.Popen, Server]:
-    """`prefect server start` on a free port with its state in ``home``; waits for /api/health."""
+    """`mcdp server` (Prefect's server with mcdp's check on new runs) on a free port with its state
+    in ``home`` (or ``extra_env``'s database); waits for /api/health."""
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     base = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_")}
     env = {**base, "PREFECT_HOME": str(home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
            "PREFECT_UI_API_URL": f"{url}/api", "PYTHONPATH": str(REPO), **(extra_env or {})}
     log = open(home / "server.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "prefect", "server", "start", "--host", "127.0.0.1",
-                             "--port", str(port)], env=env, stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen([MCDP, "server", "--host", "127.0.0.1", "--port", str(port)], env=env, stdout=log,
+                            stderr=subprocess.STDOUT)
     deadline = time.monotonic() + START_TIMEOUT_S
     while not healthy(f"{url}/api/health"):
         if proc.poll() is not None or time.monotonic() > deadline:

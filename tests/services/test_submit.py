@@ -17,13 +17,13 @@ def test_a_perturbation_space_becomes_a_default_run_named_after_its_file_and_its
     cfg = as_run_config(load(path), path)
     assert cfg.name == "kitchen" and cfg.dataset.spaces[0].space.scene == load(path).scene
     params = parameters(cfg, [], lookup("generate-dataset"), str(path))
-    assert params["config"]["dataset"]["spaces"][0]["space"] == "kitchen"  # the shipped space, by name
+    assert params["config"]["dataset"] == {"space": "kitchen"}  # the shipped space by name, the one-space shorthand
 
 
 def test_an_edited_or_own_space_travels_inline():
     params = parameters(load(QUICKSTART), ["config.dataset.spaces.0.space.seed=7"], lookup("generate-dataset"),
                         str(QUICKSTART))
-    space = params["config"]["dataset"]["spaces"][0]["space"]
+    space = params["config"]["dataset"]["space"]
     assert space["scene"] == "living_room" and space["seed"] == 7
 
 
@@ -53,13 +53,21 @@ def test_denoise_store_gets_its_own_parameters_and_the_run_they_default_to():
     params = parameters(load(QUICKSTART), ["model_path=m.pt", "store_path=s.zarr", "spps=[2, 4]"],
                         lookup("denoise-store"), str(QUICKSTART))
     assert params == {"model_path": "m.pt", "store_path": "s.zarr", "spps": [2, 4],
-                      "config": {"name": "quickstart", "work_dir": str(REPO / "runs"), "kind": "run_config"}}
+                      "config": {"name": "quickstart", "work_dir": str(REPO / "runs")}}
+
+
+def test_a_dataset_of_several_spaces_keeps_its_list():
+    path = REPO / "configs" / "library.yaml"
+    dataset = parameters(load(path), [], lookup("generate-dataset"), str(path))["config"]["dataset"]
+    assert [e["space"] for e in dataset["spaces"]] == ["living_room", "bathroom", "kitchen", "courtyard",
+                                                       "glass_still_life", "reading_room"]
+    assert "space" not in dataset
 
 
 def test_list_items_are_addressed_by_index():
     params = parameters(load(QUICKSTART), ["config.dataset.spaces.0.train_count=9"], lookup("generate-dataset"),
                         str(QUICKSTART))
-    assert params["config"]["dataset"]["spaces"][0]["train_count"] == 9
+    assert params["config"]["dataset"]["train_count"] == 9
     with pytest.raises(SpecError, match="3 is not an index"):
         parameters(load(QUICKSTART), ["config.dataset.spaces.3.train_count=9"], lookup("generate-dataset"),
                    str(QUICKSTART))
