@@ -152,10 +152,16 @@ def prefect_server(tmp_path_factory) -> Iterator[Server]:
     stop(proc)
 
 
-def ui_config(work_dir: Path):
-    """The tiny run config with a lean evaluation (noisy input and the run's model only), so a
-    full-pipeline run from the UI takes tens of seconds."""
-    cfg = tiny_config(work_dir, name="ui")
+def served_config(work_dir: Path, name: str = "served"):
+    """The shipped quickstart as these tests serve it: `tiny_config`'s sizes (32x32, 5 items),
+    but the quickstart's own training block (fine-tuning models/library-full.pt, its network and
+    rates) cut to 4 steps, and a lean evaluation (noisy input and the run's model), so a
+    full-pipeline run takes tens of seconds."""
+    from schemas.io import load
+
+    cfg = tiny_config(work_dir, name=name)
+    cfg.training = load(REPO / "configs" / "quickstart.yaml").training
+    cfg.training.steps, cfg.training.validate_every = 4, 2
     cfg.evaluation.methods = ["noisy", "kpcn"]
     cfg.evaluation.model_sweep.enabled = False
     cfg.evaluation.held_out_spaces = []
@@ -167,16 +173,16 @@ def ui_config(work_dir: Path):
 class Registered:
     server: Server
     root: Path  #: --workdir of the registration and the workers
-    work_dir: Path  #: where the default run config (served as every form's default) writes
+    work_dir: Path  #: where the default run config (``served_config``, every form's default) writes
     deployments: list[str]
 
 
 @pytest.fixture(scope="session")
 def registered(prefect_server: Server, tmp_path_factory) -> Registered:
-    """`mcdp serve --no-work --config ui.json`: pools, limit, automations, deployments."""
+    """`mcdp serve --no-work --config served.json`: pools, limit, automations, deployments."""
     root = tmp_path_factory.mktemp("served")
-    defaults = root / "ui.json"
-    defaults.write_text(ui_config(root / "work").model_dump_json())
+    defaults = root / "served.json"
+    defaults.write_text(served_config(root / "work").model_dump_json(exclude_unset=True))
     res = prefect_server.mcdp("serve", "--no-work", "--config", str(defaults), "--workdir", str(root),
                               "--zombie-after", str(ZOMBIE_AFTER_S))
     assert res.returncode == 0, res.stderr[-3000:]

@@ -1,5 +1,7 @@
 """Against a server with auth (as in compose): missing or wrong credentials end every service
-command in one line naming the URL and the fix, exit 5; the right ones get through."""
+command in one line naming the URL and the fix, exit 5; the right ones get through, from the
+environment or from a file (``PREFECT_API_AUTH_STRING_FILE``, as compose's secrets mount them;
+the server reads its own from ``PREFECT_SERVER_API_AUTH_STRING_FILE``)."""
 from __future__ import annotations
 
 import pytest
@@ -13,7 +15,11 @@ RUN = "5eff9a45-f73d-4636-8110-d5ebda99f556"
 
 @pytest.fixture(scope="module")
 def auth_server(tmp_path_factory):
-    proc, server = start_server(tmp_path_factory.mktemp("auth-home"), {"PREFECT_SERVER_API_AUTH_STRING": AUTH})
+    """`mcdp server` reading its auth string from a file, as compose's secrets give it."""
+    secret = tmp_path_factory.mktemp("secrets") / "server_auth"
+    secret.write_text(AUTH)
+    proc, server = start_server(tmp_path_factory.mktemp("auth-home"),
+                                {"PREFECT_SERVER_API_AUTH_STRING_FILE": str(secret)})
     yield server
     stop(proc)
 
@@ -37,3 +43,17 @@ def test_missing_or_wrong_credentials_are_one_line_and_exit_5(auth_server, crede
 def test_the_right_credentials_reach_the_server(auth_server):
     res = auth_server.mcdp("status", RUN, env={"PREFECT_API_AUTH_STRING": AUTH})
     assert res.returncode == 1 and _one_line(res) == f"error: no flow run {RUN} on the server"
+
+
+def test_the_credentials_may_come_from_a_file(auth_server, tmp_path):
+    secret = tmp_path / "prefect_auth"
+    secret.write_text(AUTH + "\n")
+    res = auth_server.mcdp("status", RUN, env={"PREFECT_API_AUTH_STRING_FILE": str(secret)})
+    assert res.returncode == 1 and _one_line(res) == f"error: no flow run {RUN} on the server"
+    res = auth_server.mcdp("status", RUN, env={"PREFECT_API_AUTH_STRING_FILE": str(secret),
+                                               "PREFECT_API_AUTH_STRING": AUTH})
+    assert res.returncode == 2 and "PREFECT_API_AUTH_STRING and PREFECT_API_AUTH_STRING_FILE are both set" in \
+        _one_line(res)
+    res = auth_server.mcdp("status", RUN, env={"PREFECT_API_AUTH_STRING_FILE": str(tmp_path / "missing")})
+    assert res.returncode == 2 and "PREFECT_API_AUTH_STRING_FILE: cannot read" in _one_line(res)
+

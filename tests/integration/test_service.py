@@ -1,5 +1,7 @@
-"""`mcdp submit / status / cancel` against a real Prefect server and `mcdp serve`, as a user runs
-them (subprocesses, the console script)."""
+"""`mcdp submit / status / cancel` against a real Prefect server (`mcdp server`) and `mcdp serve`,
+as a user runs them (subprocesses, the console script): every deployment with the defaults it
+is registered with (the shipped quickstart, sizes cut), the shipped configs' training, what the
+server refuses, and what answers when the URL is not a Prefect API."""
 import json
 import re
 import subprocess
@@ -23,7 +25,19 @@ def test_serve_registers_every_deployment(served):
         "nightly-evaluation", "denoise-store", "full-pipeline"])
 
 
+def _flow_run(server, run_id: str):
+    from prefect.client.orchestration import get_client
+
+    async def read():
+        async with get_client() as client:
+            return await client.read_flow_run(run_id)
+
+    return server.call(read)
+
+
 def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, tmp_path):
+    from services.runs import duration
+
     spec = tmp_path / "cli.json"
     spec.write_text(tiny_config(tmp_path / "work", name="cli").model_dump_json())
     res = served.server.mcdp("submit", str(spec), "--deployment", "generate-dataset", "--wait")
@@ -31,14 +45,65 @@ def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, 
     out = _last_json(res.stdout)
     assert out["state"] == "COMPLETED"
     assert out["url"] == f"{served.server.url}/runs/flow-run/{out['flow_run_id']}"
-    assert "generate-dataset: Completed" in res.stderr
     assert_same_items(str(tmp_path / "work" / "cli" / "dataset.zarr"), tiny_store)
+    # the run's own time, as the server counts it: not the time since submission (worker pickup,
+    # process start), which is what an elapsed-time column showed
+    run = _flow_run(served.server, out["flow_run_id"])
+    took = run.total_run_time.total_seconds()
+    assert f"generate-dataset: Completed in {duration(took)}" in res.stderr, res.stderr[-2000:]
+    assert 0 < took < (run.end_time - run.created).total_seconds()
 
     res = served.server.mcdp("status", out["flow_run_id"])
     assert res.returncode == 0, res.stderr
     status = _last_json(res.stdout)
     assert status["state"] == "Completed"
     assert status["runs"][0]["tasks"] == {"COMPLETED": 5}
+    assert status["runs"][0]["run_time_s"] == pytest.approx(took, abs=1e-3)
+
+
+#: Every registered deployment, in an order where each finds what it needs from the ones before.
+IN_ORDER = ("generate-dataset", "render-references", "extract-patches", "train", "evaluate", "denoise-store",
+            "scheduled-training", "nightly-evaluation", "full-pipeline")
+
+
+def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
+    """What a schedule or the UI's Quick run starts: no parameters but the registered ones (the
+    shipped quickstart, sizes cut; its training fine-tunes models/library-full.pt)."""
+    from prefect.deployments import run_deployment
+
+    from pipeline.train.checkpoint import read_checkpoint
+    from services.deployments import lookup
+
+    assert sorted(IN_ORDER) == sorted(d.split("/")[1] for d in served.deployments)
+    for name in IN_ORDER:
+        async def create(full_name: str = lookup(name).full_name):
+            return await run_deployment(full_name, timeout=0)
+
+        run = served.server.call(create)
+        state, message = _final_state(served.server, str(run.id), timeout=400)
+        assert state == "COMPLETED", f"{name}: {state} {message}"
+    model = read_checkpoint(str(served.work_dir / "served" / "model" / "model.pt"))
+    assert model["config"]["backbone"] == "unet" and model["config"]["kernel_size"] == 11  # library-full's
+    assert (served.work_dir / "served" / "denoised").is_dir() and (served.work_dir / "nightly" / "index.html").is_file()
+
+
+@pytest.mark.parametrize("config", ["quickstart.yaml", "library.yaml"])
+def test_the_shipped_configs_train_through_the_service(served, config, tiny_store, tmp_path):
+    """`mcdp submit configs/X.yaml -d train`, sizes cut (steps, where outputs go) and nothing the
+    test is about: the quickstart fine-tunes the shipped U-Net, the library trains its own."""
+    from pipeline.patches.extract import extract_store
+    from pipeline.store import DatasetStore
+    from pipeline.train.checkpoint import read_checkpoint
+    from schemas.run import PatchConfig
+
+    patches = str(tmp_path / "patches.zarr")
+    extract_store(DatasetStore(tiny_store), PatchConfig(size=16, per_item=4), patches)
+    res = served.server.mcdp("submit", str(REPO / "configs" / config), "-d", "train", "--wait",
+                             "-p", f"config.work_dir={tmp_path}", "-p", "config.training.steps=3",
+                             "-p", f"patch_store={patches}", "-p", f"store_path={tiny_store}")
+    assert res.returncode == 0, res.stderr[-4000:]
+    model = read_checkpoint(str(tmp_path / config.removesuffix(".yaml") / "model" / "model.pt"))
+    assert model["steps"] == 3 and model["config"]["backbone"] == "unet"
 
 
 def test_invalid_spec_is_refused_before_anything_runs(served, tmp_path):
@@ -71,21 +136,16 @@ def test_cancel_stops_a_running_flow_and_wait_exits_cancelled(served, tmp_path):
     assert _last_json(out)["state"] == "CANCELLED"
 
 
-def _final_state(server, run_id: str) -> tuple[str, str]:
-    from prefect.client.orchestration import get_client
-
-    async def read():
-        async with get_client() as client:
-            return (await client.read_flow_run(run_id)).state
-
-    state = wait_until(lambda: (s := server.call(read)) and s.is_final() and s, 60, "the run to end")
+def _final_state(server, run_id: str, timeout: float = 60) -> tuple[str, str]:
+    state = wait_until(lambda: (s := _flow_run(server, run_id).state) and s.is_final() and s, timeout,
+                       f"flow run {run_id} to end", poll_s=1)
     return state.type.value, state.message or ""
 
 
 def test_registration_is_idempotent_and_creates_automations_and_locked_pools(served):
     from prefect.client.orchestration import get_client
 
-    res = served.server.mcdp("serve", "--no-work", "--config", str(served.root / "ui.json"), "--workdir",
+    res = served.server.mcdp("serve", "--no-work", "--config", str(served.root / "served.json"), "--workdir",
                              str(served.root), "--zombie-after", str(ZOMBIE_AFTER_S))
     assert res.returncode == 0, res.stderr
     assert "created" not in res.stderr and "updated" not in res.stderr, res.stderr  # all there, unchanged
@@ -95,9 +155,12 @@ def test_registration_is_idempotent_and_creates_automations_and_locked_pools(ser
             names = {a.name for a in await client.read_automations()}
             pool = await client.read_work_pool("mcdp-cpu")
             limit = await client.read_global_concurrency_limit_by_name("gpu")
-        return names, pool, limit
+            scheduled = [await client.read_deployment_by_name(name) for name in
+                         ("scheduled-training/scheduled-training", "nightly-evaluation/nightly-evaluation")]
+        return names, pool, limit, scheduled
 
-    names, pool, limit = served.server.call(read)
+    names, pool, limit, scheduled = served.server.call(read)
+    assert [[s.active for s in d.schedules] for d in scheduled] == [[False], [False]]  # paused: no --schedules on
     assert {"mcdp: resubmit crashed dataset runs", "mcdp: crash flow runs without heartbeats"} <= names
     assert set(pool.base_job_template["variables"]["properties"]) == {"working_dir", "stream_output"}
     assert limit.limit >= 1
@@ -131,18 +194,32 @@ def test_a_scene_outside_the_scene_roots_is_refused_by_the_worker(served, tmp_pa
     assert not (tmp_path / "work").exists()
 
 
-def test_parameters_the_form_lets_through_are_refused_by_the_worker_at_once(served, tmp_path):
+@pytest.mark.parametrize(("config", "expected"), [
+    ({"training": {"finetune_loss": "mse"}}, "finetune_loss and finetune_steps"),  # fine for the JSON Schema
+    ({"dataset": {"space": "kitchen", "render": {"width": 8192, "height": 8192, "spp_ladder": [4096]}}},
+     "above the maximum"),  # the render budget: width x height x spp
+    ({"dataset": {"space": "kitchen", "train_count": 0, "validation_count": 0, "test_count": 0}}, "at least one item"),
+], ids=["finetune-pair", "render-budget", "no-items"])
+def test_cross_field_errors_are_refused_by_the_server_and_no_run_is_created(served, config, expected):
+    from prefect.client.orchestration import get_client
     from prefect.deployments import run_deployment
+    from prefect.exceptions import PrefectHTTPStatusError
 
-    cfg = tiny_config(tmp_path / "work", name="odd").model_dump(mode="json")
-    cfg["training"]["finetune_loss"] = "mse"  # no finetune_steps: fine for the JSON schema, not for the model
+    deployment = "train-model/train" if "training" in config else "generate-dataset/generate-dataset"
+
+    async def runs() -> int:
+        async with get_client() as client:
+            return await client.count_flow_runs()
 
     async def create():
-        return await run_deployment("train-model/train", parameters={"config": cfg}, timeout=0)
+        return await run_deployment(deployment, parameters={"config": config}, timeout=0)
 
-    run = served.server.call(create)
-    state, message = _final_state(served.server, str(run.id))
-    assert state == "FAILED" and "config: training: " in message and "finetune_loss and finetune_steps" in message
+    before = served.server.call(runs)
+    with pytest.raises(PrefectHTTPStatusError, match="422") as exc:
+        served.server.call(create)
+    detail = exc.value.response.json()["detail"]
+    assert detail.startswith("refused by the mcdp server, no flow run created: config: ") and expected in detail, detail
+    assert served.server.call(runs) == before
 
 
 def test_health_and_report_files_are_served_and_nothing_else(served):

@@ -1,7 +1,10 @@
 """The Prefect UI in headless Chromium (system chromium + chromedriver): start a full-pipeline run
 from its deployment page with the served defaults, watch it complete, then find the pipeline's
 log lines and the evaluation artifacts (headline, results, report link) on that parent run; the
-link opens the report from `mcdp serve --http-port`. Screenshots go to test-artifacts/."""
+link opens the report from `mcdp serve --http-port`. The custom-run forms of the default UI (V2):
+generate-dataset's is short, with the counts and the resolution on the first screen, and what
+the train form sends keeps a fine-tuned network's architecture. Screenshots go to
+test-artifacts/."""
 from __future__ import annotations
 
 import urllib.request
@@ -11,6 +14,7 @@ import pytest
 
 from pipeline.store import DatasetStore
 from tests.browser import ARTIFACTS, chromium
+from tests.integration.conftest import wait_until
 
 DEPLOYMENT = "full-pipeline"
 
@@ -89,4 +93,105 @@ def test_ui_run_shows_pipeline_logs_and_the_headline_on_the_parent_run(served, b
     card = visible(_innermost("evaluation-headline"))
     browser.execute_script("arguments[0].scrollIntoView({block: 'center'});", card)
     browser.save_screenshot(str(ARTIFACTS / "prefect-ui-run-artifacts.png"))
-    assert len(DatasetStore(str(served.work_dir / "ui" / "dataset.zarr")).complete_items()) == 5
+    assert len(DatasetStore(str(served.work_dir / "served" / "dataset.zarr")).complete_items()) == 5
+
+
+#: The first screen: a 1400 x 1000 px viewport (CSS px).
+SCREEN = (1400, 1000)
+MAX_FORM_PX = 3000
+
+
+def _form_page(server, browser, deployment: str) -> None:
+    """Open ``deployment``'s custom-run page of the V2 UI (where the UI's root leads) at ``SCREEN``."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as EC
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from services.deployments import lookup
+
+    async def read():
+        from prefect.client.orchestration import get_client
+
+        async with get_client() as client:
+            return await client.read_deployment_by_name(lookup(deployment).full_name)
+
+    dep = server.call(read)
+    width, height = SCREEN
+    browser.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                            {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False})
+    browser.get(f"{server.url}/v2/deployments/deployment/{dep.id}/run")
+    WebDriverWait(browser, 60).until(EC.presence_of_element_located((By.XPATH, "//form//button[.='Submit']")))
+    WebDriverWait(browser, 30).until(lambda b: b.execute_script("return document.querySelectorAll('form input')"
+                                                                ".length"))
+
+
+#: Each input of the form: its label's text and its box, top to bottom.
+INPUTS_JS = """
+return [...document.querySelectorAll('form input, form textarea, form select, form button[role=combobox]')]
+  .map(e => {
+    let p = e, label = '';
+    for (let i = 0; i < 6 && p && !label; i++) {
+      p = p.parentElement;
+      const l = p && p.querySelector('label');
+      if (l) label = l.textContent;
+    }
+    const r = e.getBoundingClientRect();
+    return {label: label, top: r.top + scrollY, bottom: r.bottom + scrollY};
+  })"""
+
+
+def test_the_dataset_form_is_short_with_counts_and_resolution_on_the_first_screen(served, browser):
+    _form_page(served.server, browser, "generate-dataset")
+    form = browser.execute_script("return document.querySelector('form').getBoundingClientRect().height")
+    inputs = browser.execute_script(INPUTS_JS)
+    labels = [i["label"] for i in inputs]
+    ARTIFACTS.mkdir(exist_ok=True)
+    browser.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {"width": SCREEN[0], "height": int(form) + 200,
+                                                                   "deviceScaleFactor": 1, "mobile": False})
+    browser.save_screenshot(str(ARTIFACTS / "prefect-ui-generate-dataset-form.png"))
+    assert form <= MAX_FORM_PX, f"the form is {form:.0f} px tall"
+    first_screen = {i["label"].removesuffix(" (Optional)").split(" (")[0]: i["bottom"] for i in inputs
+                    if i["bottom"] <= SCREEN[1]}
+    assert {"Train items", "Validation items", "Test items", "Width", "Height"} <= set(first_screen), first_screen
+    assert not [x for x in labels if "Hotspot" in x or "Camera" in x], "the space is a choice, not an inlined space"
+    text = browser.find_element("tag name", "form").text
+    assert "TrainingConfig" not in text and "EvaluationConfig" not in text  # a dataset run: dataset only
+
+
+def test_what_the_training_form_sends_keeps_the_fine_tuned_network(served, browser):
+    """The V2 UI sends every default the JSON Schema gives; none may be an architecture field,
+    or the quickstart's fine-tuning would take it for one the user set."""
+    from prefect.client.orchestration import get_client
+
+    from pipeline.train.warm_start import warm_start
+    from schemas.run import ARCHITECTURE_FIELDS, TrainingRun
+
+    async def pool(pause: bool) -> None:
+        async with get_client() as client:  # no worker takes the run: only what it carries matters here
+            await (client.pause_work_pool if pause else client.resume_work_pool)("mcdp-gpu")
+
+    async def newest():
+        async with get_client() as client:
+            runs = await client.read_flow_runs(sort="EXPECTED_START_TIME_DESC", limit=1)
+            return runs[0] if runs else None
+
+    before = served.server.call(newest)
+    served.server.call(lambda: pool(True))
+    try:
+        _form_page(served.server, browser, "train")
+        browser.execute_script("arguments[0].click();", browser.find_element(
+            "xpath", "//form//button[.='Submit']"))
+        run = wait_until(lambda: (r := served.server.call(newest)) and (before is None or r.id != before.id) and r,
+                         60, "the run the form created")
+        sent = run.parameters["config"]
+        assert not set(ARCHITECTURE_FIELDS) & set(sent["training"]), sent["training"]
+        config = TrainingRun.model_validate(sent)
+        assert config.training.init_from and warm_start(config.training).cfg.backbone == "unet"
+
+        async def delete():
+            async with get_client() as client:
+                await client.delete_flow_run(run.id)
+
+        served.server.call(delete)
+    finally:
+        served.server.call(lambda: pool(False))
