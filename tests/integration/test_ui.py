@@ -101,10 +101,10 @@ SCREEN = (1400, 1000)
 MAX_FORM_PX = 3000
 
 
-def _form_page(server, browser, deployment: str) -> None:
-    """Open ``deployment``'s custom-run page of the V2 UI (where the UI's root leads) at ``SCREEN``."""
+def _form_page(server, browser, deployment: str, field: str, value: str) -> None:
+    """Open ``deployment``'s custom-run page of the V2 UI (where the UI's root leads) at ``SCREEN``,
+    once its parameter form shows ``value`` (the deployment's default) in ``field``."""
     from selenium.webdriver.common.by import By
-    from selenium.webdriver.support import expected_conditions as EC
     from selenium.webdriver.support.ui import WebDriverWait
 
     from services.deployments import lookup
@@ -120,9 +120,9 @@ def _form_page(server, browser, deployment: str) -> None:
     browser.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
                             {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False})
     browser.get(f"{server.url}/v2/deployments/deployment/{dep.id}/run")
-    WebDriverWait(browser, 60).until(EC.presence_of_element_located((By.XPATH, "//form//button[.='Submit']")))
-    WebDriverWait(browser, 30).until(lambda b: b.execute_script("return document.querySelectorAll('form input')"
-                                                                ".length"))
+    label = f"//form//label[starts-with(normalize-space(), '{field}')]"
+    WebDriverWait(browser, 90).until(lambda b: any(
+        e.get_attribute("value") == value for e in b.find_elements(By.XPATH, f"{label}/following::input[1]")))
 
 
 #: Each input of the form: its label's text and its box, top to bottom.
@@ -141,7 +141,7 @@ return [...document.querySelectorAll('form input, form textarea, form select, fo
 
 
 def test_the_dataset_form_is_short_with_counts_and_resolution_on_the_first_screen(served, browser):
-    _form_page(served.server, browser, "generate-dataset")
+    _form_page(served.server, browser, "generate-dataset", "Train items", "3")
     form = browser.execute_script("return document.querySelector('form').getBoundingClientRect().height")
     inputs = browser.execute_script(INPUTS_JS)
     labels = [i["label"] for i in inputs]
@@ -167,8 +167,10 @@ def test_what_the_training_form_sends_keeps_the_fine_tuned_network(served, brows
     from schemas.run import ARCHITECTURE_FIELDS, TrainingRun
 
     async def pool(pause: bool) -> None:
+        from prefect.client.schemas.actions import WorkPoolUpdate
+
         async with get_client() as client:  # no worker takes the run: only what it carries matters here
-            await (client.pause_work_pool if pause else client.resume_work_pool)("mcdp-gpu")
+            await client.update_work_pool("mcdp-gpu", WorkPoolUpdate(is_paused=pause))
 
     async def newest():
         async with get_client() as client:
@@ -178,9 +180,9 @@ def test_what_the_training_form_sends_keeps_the_fine_tuned_network(served, brows
     before = served.server.call(newest)
     served.server.call(lambda: pool(True))
     try:
-        _form_page(served.server, browser, "train")
-        browser.execute_script("arguments[0].click();", browser.find_element(
-            "xpath", "//form//button[.='Submit']"))
+        _form_page(served.server, browser, "train", "Steps", "4")
+        browser.execute_script("arguments[0].click();", browser.find_elements(
+            "xpath", "//button[normalize-space()='Submit']")[-1])
         run = wait_until(lambda: (r := served.server.call(newest)) and (before is None or r.id != before.id) and r,
                          60, "the run the form created")
         sent = run.parameters["config"]
