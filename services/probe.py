@@ -29,13 +29,12 @@ def _what(response: httpx.Response) -> str:
     if response.headers.get("server") == SERVER_NAME:
         return "the /health and reports server of `mcdp serve --http-port`"
     if kind == "text/html":
-        return "a web page (the Prefect UI answers there: its API is under /api)"
+        return "a web page"
     return f"{kind} {response.text[:80]!r}"
 
 
-def not_an_api(url: str) -> str | None:
-    """One line naming what answered at ``url`` when it is not a Prefect API, None when it is;
-    httpx's errors when nothing answers, HTTPStatusError for 401/403 (``services.errors``)."""
+def _version(url: str) -> tuple[httpx.Response, str | None]:
+    """``GET URL/admin/version``: the response and the Prefect version it names (None: not one)."""
     response = httpx.get(f"{url.rstrip('/')}/admin/version", headers=_headers(), timeout=TIMEOUT_S)
     if response.status_code in (401, 403):
         response.raise_for_status()
@@ -43,8 +42,18 @@ def not_an_api(url: str) -> str | None:
         version = response.json() if response.status_code == 200 else None
     except ValueError:
         version = None
-    if isinstance(version, str):
+    return response, version if isinstance(version, str) else None
+
+
+def not_an_api(url: str) -> str | None:
+    """One line naming what answered at ``url`` when it is not a Prefect API, None when it is;
+    httpx's errors when nothing answers, HTTPStatusError for 401/403 (``services.errors``)."""
+    response, version = _version(url)
+    if version is not None:
         return None
-    return (f"PREFECT_API_URL {url} is not a Prefect API: GET {response.request.url} answered "
-            f"{response.status_code} from {_what(response)}; point it at the server's API, e.g. "
-            "http://HOST:4200/api")
+    head = (f"PREFECT_API_URL {url} is not a Prefect API: GET {response.request.url} answered "
+            f"{response.status_code}")
+    inner = f"{url.rstrip('/')}/api"
+    if _version(inner)[1] is not None:
+        return f"{head} from a Prefect server whose API is {inner}; set PREFECT_API_URL={inner}"
+    return f"{head} from {_what(response)}; point it at the server's API, e.g. http://HOST:4200/api"

@@ -1,8 +1,10 @@
-"""docker/: the Dockerfiles pass hadolint, pin their base image and install the lock file;
-compose.yaml wires the server to PostgreSQL with auth, pins every image (the server to the
-client's Prefect), holds no literal secrets, builds from existing Dockerfiles, runs real CLI
-options, registers with the shipped config, serves every pool without profiles, health-checks
-every long-running service and gives stopping workers their grace period."""
+"""docker/: the Dockerfiles pass hadolint, pin their base image by digest and install the lock
+file; compose.yaml runs `mcdp server` (the project's image, so the lock's Prefect) on PostgreSQL
+with auth, takes every secret from a file, pins third-party images by digest, limits every
+service's CPUs and memory, keeps the database and the unauthenticated Dask cluster on internal
+networks, builds from existing Dockerfiles, runs real CLI options, registers with the shipped
+config and paused schedules, serves every pool without profiles, health-checks every
+long-running service and gives stopping workers their grace period."""
 from __future__ import annotations
 
 import json
@@ -13,7 +15,6 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
 
 import click
 import pytest
@@ -64,10 +65,6 @@ def _strings(node: Any) -> Iterator[tuple[str, str]]:
             yield from _strings(v)
         else:
             yield str(k), str(v)
-
-
-def _is_reference(value: str) -> bool:
-    return REF.fullmatch(value.strip()) is not None
 
 
 def _entrypoint(service: dict[str, Any]) -> list[str]:
@@ -126,48 +123,105 @@ def test_images_run_as_non_root_and_use_llvm_19():
     assert "MCDP_VARIANT=cuda_ad_rgb" in (DOCKER / "Dockerfile.gpu").read_text()
 
 
-def test_server_stores_its_state_in_postgres(services):
+def _secrets(service: dict[str, Any]) -> set[str]:
+    return {x if isinstance(x, str) else x["source"] for x in service.get("secrets", [])}
+
+
+def _secret_file(compose: dict[str, Any], service: dict[str, Any], variable: str) -> str:
+    """The compose secret ``variable`` (a ``*_FILE`` path under /run/secrets/) of ``service`` names."""
+    path = _env(service)[variable]
+    assert path.startswith("/run/secrets/"), f"{variable}: {path}"
+    name = path.removeprefix("/run/secrets/")
+    assert name in _secrets(service) and name in compose["secrets"], f"{variable}: secret {name} not given"
+    return name
+
+
+def test_server_stores_its_state_in_postgres(compose, services):
     server, pg = services["prefect-server"], services["postgres"]
     assert pg["image"].startswith("postgres:")
-    url = urlsplit(_resolve(_env(server)["PREFECT_SERVER_DATABASE_CONNECTION_URL"]))
-    assert url.scheme == "postgresql+asyncpg"
-    assert url.hostname == "postgres" and (url.port or 5432) == 5432
-    assert url.username == _env(pg)["POSTGRES_USER"] and url.path == "/" + _env(pg)["POSTGRES_DB"]
-    (password,) = USERINFO.findall(_env(server)["PREFECT_SERVER_DATABASE_CONNECTION_URL"])
-    assert REF.fullmatch(password).group(1) == REF.fullmatch(_env(pg)["POSTGRES_PASSWORD"]).group(1)
+    env = _env(server)
+    assert env["PREFECT_SERVER_DATABASE_DRIVER"] == "postgresql+asyncpg"
+    assert env["PREFECT_SERVER_DATABASE_HOST"] == "postgres" and env["PREFECT_SERVER_DATABASE_PORT"] == "5432"
+    assert env["PREFECT_SERVER_DATABASE_USER"] == _env(pg)["POSTGRES_USER"]
+    assert env["PREFECT_SERVER_DATABASE_NAME"] == _env(pg)["POSTGRES_DB"]
+    assert "PREFECT_SERVER_DATABASE_CONNECTION_URL" not in env  # it would carry the password
+    assert _secret_file(compose, server, "PREFECT_SERVER_DATABASE_PASSWORD_FILE") == \
+        _secret_file(compose, pg, "POSTGRES_PASSWORD_FILE")
     assert server["depends_on"]["postgres"]["condition"] == "service_healthy"
     assert any(v.endswith(":/var/lib/postgresql/data") for v in pg["volumes"])
 
 
-def test_auth_string_comes_from_one_env_var_on_server_and_every_client(services):
-    server_auth = _env(services["prefect-server"])["PREFECT_SERVER_API_AUTH_STRING"]
-    assert _is_reference(server_auth)
-    var = REF.fullmatch(server_auth).group(1)
-    clients = {n: _env(s) for n, s in services.items() if "PREFECT_API_URL" in _env(s)}
-    assert {"registrar", "cpu-worker", "gpu-worker", "dask-worker"} <= set(clients)
-    for name, env in clients.items():
-        assert env["PREFECT_API_URL"] == "http://prefect-server:4200/api", name
-        auth = env.get("PREFECT_API_AUTH_STRING", "")
-        assert _is_reference(auth) and REF.fullmatch(auth).group(1) == var, name
+def test_the_server_is_mcdp_server_and_keeps_runs_for_a_retention_period(services):
+    from datetime import timedelta
+
+    server = services["prefect-server"]
+    assert _parse(server)[0] == "mcdp server"
+    env = _env(server)
+    assert {"events", "flow_runs"} <= set(env["PREFECT_SERVER_SERVICES_DB_VACUUM_ENABLED"].split(","))
+    runs = timedelta(seconds=int(_resolve(env["PREFECT_SERVER_SERVICES_DB_VACUUM_RETENTION_PERIOD"])))
+    events = timedelta(seconds=int(_resolve(env["PREFECT_SERVER_EVENTS_RETENTION_PERIOD"])))
+    assert timedelta(days=1) < runs and timedelta(hours=1) < events <= runs  # Prefect's minimum is 1 h
+
+
+def test_auth_string_comes_from_one_secret_file_on_server_and_every_client(compose, services):
+    secret = _secret_file(compose, services["prefect-server"], "PREFECT_SERVER_API_AUTH_STRING_FILE")
+    clients = {n: s for n, s in services.items() if "PREFECT_API_URL" in _env(s)}
+    assert {"registrar", "cpu-worker", "gpu-worker", "dask-worker", "dask-gpu-worker", "reports"} <= set(clients)
+    for name, service in clients.items():
+        assert _env(service)["PREFECT_API_URL"] == "http://prefect-server:4200/api", name
+        assert _secret_file(compose, service, "PREFECT_API_AUTH_STRING_FILE") == secret, name
+    for name in ("dask-worker", "dask-gpu-worker"):  # `dask worker` is not mcdp: the preload reads the file
+        assert "services.env" in _parse(services[name])[1]["preload"], name
+
+
+def test_secrets_are_files_kept_out_of_git_and_images(compose):
+    from services.env import SECRET_VARIABLES
+
+    for name, secret in compose["secrets"].items():
+        assert set(secret) == {"file"} and (DOCKER / secret["file"]).parent == DOCKER / "secrets", name
+    assert "docker/secrets/" in (REPO / ".gitignore").read_text().splitlines()
+    assert "docker/secrets" in (REPO / ".dockerignore").read_text().splitlines()
+    for service in compose["services"].values():
+        for variable in _env(service):
+            assert variable.removesuffix("_FILE") not in SECRET_VARIABLES or variable.endswith("_FILE"), variable
 
 
 def test_no_literal_secrets_in_dockerfiles_or_compose(compose):
     for key, value in _strings(compose):
-        if SECRET_NAME.search(key):
-            assert _is_reference(value), f"{key} is not a ${{VAR}} reference: {value!r}"
-        for password in USERINFO.findall(value):
-            assert _is_reference(password), f"literal password in URL {value!r}"
+        if SECRET_NAME.search(key):  # from a file only, not even a ${VAR}: environments are listed by docker inspect
+            assert key.endswith("_FILE") and value.startswith("/run/secrets/"), f"{key}: {value!r}"
+        assert not USERINFO.findall(value), f"password in URL {value!r}"
     for dockerfile in DOCKERFILES:
         for line in dockerfile.read_text().replace("\\\n", " ").splitlines():
             sets_secret = re.match(r"\s*(ENV|ARG)\b", line) and SECRET_NAME.search(line)
             assert not sets_secret and not USERINFO.search(line), f"{dockerfile.name}: {line}"
 
 
-def test_required_variables_are_in_env_example(compose):
-    required = set(re.findall(r"\$\{(\w+):\?", (DOCKER / "compose.yaml").read_text()))
-    example = dict(line.split("=", 1) for line in (DOCKER / ".env.example").read_text().splitlines()
-                   if line and not line.startswith("#"))
-    assert required == {"POSTGRES_PASSWORD", "PREFECT_AUTH"} and required <= set(example)
+def test_no_variable_is_required_and_every_one_used_is_in_env_example():
+    text = (DOCKER / "compose.yaml").read_text()
+    assert not re.findall(r"\$\{(\w+):\?", text)  # secrets are files now
+    used = set(re.findall(r"\$\{(\w+)", text))
+    example = (DOCKER / ".env.example").read_text()
+    assert {v for v in used if not re.search(rf"^#? ?{v}=", example, re.M)} == set()
+
+
+def test_every_service_has_cpu_and_memory_limits(services):
+    for name, service in services.items():
+        limits = service.get("deploy", {}).get("resources", {}).get("limits", {})
+        assert float(_resolve(str(limits.get("cpus", "0")))) > 0, f"{name}: no CPU limit"
+        assert re.fullmatch(r"\d+[mg]", _resolve(str(limits.get("memory", "")))), f"{name}: no memory limit"
+
+
+def test_database_and_dask_live_on_internal_networks(compose, services):
+    networks = compose["networks"]
+    assert networks["db"]["internal"] is True and networks["dask"]["internal"] is True
+    on = {name: set(s.get("networks", ["default"])) for name, s in services.items()}
+    assert {n for n, nets in on.items() if "db" in nets} == {"postgres", "prefect-server"}
+    assert on["postgres"] == {"db"} and on["dask-scheduler"] == {"dask"}
+    assert not services["dask-scheduler"].get("ports") and not services["postgres"].get("ports")
+    for name, service in services.items():  # every client of the scheduler is on its network
+        if _env(service).get("MCDP_DASK_ADDRESS") or name.startswith("dask-"):
+            assert "dask" in on[name], name
 
 
 def test_build_contexts_point_at_existing_dockerfiles(services):
@@ -230,23 +284,21 @@ def test_gpu_services_reserve_a_gpu_and_run_the_gpu_image(services):
         assert device["driver"] == "nvidia" and "gpu" in device["capabilities"], name
 
 
-PINNED_TAG = re.compile(r"^[\w./-]+:\d+\.\d+(\.\d+)?(-[\w.]+)?$")
-
-
 def _lock() -> dict[str, str]:
     text = (DOCKER / "requirements.lock").read_text()
     return {m.group(1).lower(): m.group(2) for m in re.finditer(r"^([A-Za-z0-9_.-]+)==(\S+)", text, re.M)}
 
 
-def test_images_are_pinned_and_the_server_runs_the_locked_prefect(services):
+def test_third_party_images_are_pinned_by_digest(services):
     for name, service in services.items():
         if "build" not in service:
-            assert PINNED_TAG.match(service["image"]) or "@sha256:" in service["image"], f"{name}: {service['image']}"
-    server_version = re.match(r"prefecthq/prefect:([\d.]+)-python", services["prefect-server"]["image"]).group(1)
-    assert server_version == _lock()["prefect"]
+            image = service["image"]
+            assert re.fullmatch(r"[\w./-]+:[\w.-]+@sha256:[0-9a-f]{64}", image), f"{name}: {image}"
     bases = {re.search(r"^FROM (\S+)", p.read_text(), re.M).group(1) for p in DOCKERFILES}
     (base,) = bases  # one Python for Dask everywhere
-    assert re.fullmatch(r"python:3\.11\.\d+-slim-bookworm", base), base
+    assert re.fullmatch(r"python:3\.11\.\d+-slim-bookworm@sha256:[0-9a-f]{64}", base), base
+    for name, service in _ours(services).items():  # a pushed build replaces the local tag, by digest
+        assert re.fullmatch(r"\$\{MCDP_(CPU|GPU)_IMAGE:-mcdp-(cpu|gpu):latest\}", service["image"]), name
 
 
 def test_both_images_install_the_lock_and_it_covers_pyproject():
@@ -283,10 +335,11 @@ def test_long_running_services_have_health_checks(services):
             assert port and f"localhost:{port}/health" in " ".join(service["healthcheck"]["test"]), name
 
 
-def test_registrar_serves_the_shipped_config_with_schedules_on_the_work_volume(services):
+def test_registrar_serves_the_shipped_config_on_the_work_volume_with_schedules_paused(services):
     from schemas.io import load
 
     params = _parse(services["registrar"])[1]
+    assert params["schedules"] == "off"  # unless MCDP_SCHEDULES=on
     config = Path(str(params["config"]))
     assert config.is_relative_to("/app"), "the image's copy of the repository"
     cfg = load(REPO / config.relative_to("/app"))

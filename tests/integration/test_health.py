@@ -128,7 +128,7 @@ def _one_line(res) -> str:
 
 def test_a_url_that_is_not_a_prefect_api_is_exit_5_naming_what_answered(served):
     health_port = urlsplit(served.http_url).port
-    cases = {f"{served.server.url}/": "a web page (the Prefect UI answers there: its API is under /api)",
+    cases = {f"{served.server.url}/": f"from a Prefect server whose API is {served.server.url}/api;",
              f"{served.server.url}/api/nope": "application/json",
              f"http://127.0.0.1:{health_port}": "the /health and reports server of `mcdp serve --http-port`"}
     for url, what in cases.items():
