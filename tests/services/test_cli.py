@@ -65,3 +65,10 @@ def test_inspect_of_a_missing_store_fails_clearly(tmp_path):
     res = runner.invoke(app, ["inspect", str(tmp_path / "nope.zarr")])
     assert res.exit_code == 2
     assert "no dataset store" in res.output
+
+
+def test_serve_schedules_on_needs_a_config():
+    res = runner.invoke(app, ["serve", "--schedules", "on", "--no-work"])
+    assert res.exit_code == 2 and "--schedules on" in res.output and "--config" in res.output
+    res = runner.invoke(app, ["serve", "--schedules", "maybe"])
+    assert res.exit_code == 2 and "neither on nor off" in res.output

@@ -35,6 +35,8 @@ def _status(url: str) -> int:
 def test_health_follows_the_workers(site):
     url, healthy = site
     assert _status(f"{url}/health") == 200
+    with urllib.request.urlopen(f"{url}/health", timeout=5) as r:
+        assert r.headers["Server"] == "mcdp-serve"  # how `mcdp` tells it from a Prefect API
     healthy["value"] = False
     assert _status(f"{url}/health") == 503
 
