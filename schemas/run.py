@@ -326,8 +326,10 @@ def run_view(*sections: str) -> type[RunView]:
 
 def validate_view(doc: dict[str, Any]) -> RunView:
     """``doc`` (a flow's ``config`` parameter, as JSON) validated as the view of the sections it
-    holds: every check of those sections' models, cross-field ones included. pydantic's
-    ValidationError otherwise."""
+    holds (a whole run config's ``kind`` aside): every check of those sections' models,
+    cross-field ones included. pydantic's ValidationError otherwise."""
+    if doc.get("kind") == RunConfig.model_fields["kind"].default:
+        doc = {k: v for k, v in doc.items() if k != "kind"}
     return run_view(*[s for s in SECTIONS if s in doc]).model_validate(doc)
 
 

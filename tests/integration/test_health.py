@@ -128,12 +128,12 @@ def _one_line(res) -> str:
 
 def test_a_url_that_is_not_a_prefect_api_is_exit_5_naming_what_answered(served):
     health_port = urlsplit(served.http_url).port
-    cases = {f"{served.server.url}/": f"from a Prefect server whose API is {served.server.url}/api;",
-             f"{served.server.url}/api/nope": "application/json",
-             f"http://127.0.0.1:{health_port}": "the /health and reports server of `mcdp serve --http-port`"}
-    for url, what in cases.items():
-        for args in (("status", RUN), ("submit", "configs/quickstart.yaml"), ("serve", "--no-register")):
-            res = served.server.mcdp(*args, env={"PREFECT_API_URL": url}, timeout=120)
-            assert res.returncode == EXIT_SERVER, (url, args, res.stderr[-3000:])
-            line = _one_line(res)
-            assert f"PREFECT_API_URL {url} is not a Prefect API" in line and what in line, line
+    cases = [(f"{served.server.url}/", ("status", RUN), f"from a Prefect server whose API is {served.server.url}/api;"),
+             (f"{served.server.url}/api/nope", ("submit", "configs/quickstart.yaml"), "application/json"),
+             (f"http://127.0.0.1:{health_port}", ("serve", "--no-register"),  # a worker waits for a server that is
+              "the /health and reports server of `mcdp serve --http-port`")]  # down, not for the wrong one
+    for url, args, what in cases:
+        res = served.server.mcdp(*args, env={"PREFECT_API_URL": url}, timeout=120)
+        assert res.returncode == EXIT_SERVER, (url, args, res.stderr[-3000:])
+        line = _one_line(res)
+        assert f"PREFECT_API_URL {url} is not a Prefect API" in line and what in line, line

@@ -102,6 +102,19 @@ def _snapshot(server: Server) -> tuple[dict[str, str], dict[str, str]]:
     return server.call(read)
 
 
+def _submitted_by(server: Server, run_id: str) -> str:
+    """The worker that started flow run ``run_id``, from the run's log."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import LogFilter, LogFilterFlowRunId
+
+    async def read():
+        async with get_client() as client:
+            return await client.read_logs(LogFilter(flow_run_id=LogFilterFlowRunId(any_=[uuid.UUID(run_id)])))
+
+    (line,) = [m.message for m in server.call(read) if "submitting flow run" in m.message]
+    return line.split("'")[1]
+
+
 def test_two_workers_share_the_runs_of_a_server_on_postgres(pg_registered, tmp_path):
     registered, _ = pg_registered
     workers = [launch_worker(registered, f"pg-worker-{n}", "--pool", "cpu", "--limit", "1") for n in range(2)]
@@ -117,9 +130,9 @@ def test_two_workers_share_the_runs_of_a_server_on_postgres(pg_registered, tmp_p
             assert res.returncode == 0, res.stderr[-3000:]
             ids.append(json.loads(res.stdout.splitlines()[-1])["flow_run_id"])
         wait_until(lambda: set(_snapshot(registered.server)[1].get(i) for i in ids) == {"COMPLETED"}, 400,
-                   "both runs to complete")
-        ran = [[i for i in ids if i in w.output()] for w in workers]
-        assert sorted(len(r) for r in ran) == [1, 1], ran  # one each: --limit 1, polled by both
+                   "both runs to complete", poll_s=1)
+        by = [_submitted_by(registered.server, i) for i in ids]
+        assert len(set(by)) == 2, by  # one each: --limit 1, polled by both
     finally:
         for w in workers:
             stop(w.proc)

@@ -61,9 +61,10 @@ def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, 
     assert status["runs"][0]["run_time_s"] == pytest.approx(took, abs=1e-3)
 
 
-#: Every registered deployment, in an order where each finds what it needs from the ones before.
-IN_ORDER = ("generate-dataset", "render-references", "extract-patches", "train", "evaluate", "denoise-store",
-            "scheduled-training", "nightly-evaluation", "full-pipeline")
+#: Every registered deployment, in waves: each finds what it needs in the waves before, and the
+#: runs of a wave write different outputs (so they run at once).
+WAVES = (("generate-dataset",), ("render-references", "extract-patches"), ("train",),
+         ("evaluate", "denoise-store", "nightly-evaluation"), ("scheduled-training",), ("full-pipeline",))
 
 
 def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
@@ -74,14 +75,14 @@ def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
     from pipeline.train.checkpoint import read_checkpoint
     from services.deployments import lookup
 
-    assert sorted(IN_ORDER) == sorted(d.split("/")[1] for d in served.deployments)
-    for name in IN_ORDER:
-        async def create(full_name: str = lookup(name).full_name):
-            return await run_deployment(full_name, timeout=0)
+    assert sorted(n for wave in WAVES for n in wave) == sorted(d.split("/")[1] for d in served.deployments)
+    for wave in WAVES:
+        async def create(names: tuple[str, ...] = wave):
+            return [await run_deployment(lookup(n).full_name, timeout=0) for n in names]
 
-        run = served.server.call(create)
-        state, message = _final_state(served.server, str(run.id), timeout=400)
-        assert state == "COMPLETED", f"{name}: {state} {message}"
+        for name, run in zip(wave, served.server.call(create)):
+            state, message = _final_state(served.server, str(run.id), timeout=600)
+            assert state == "COMPLETED", f"{name}: {state} {message}"
     model = read_checkpoint(str(served.work_dir / "served" / "model" / "model.pt"))
     assert model["config"]["backbone"] == "unet" and model["config"]["kernel_size"] == 11  # library-full's
     assert (served.work_dir / "served" / "denoised").is_dir() and (served.work_dir / "nightly" / "index.html").is_file()

@@ -6,6 +6,7 @@ def test_a_valid_config_of_any_view_passes():
     assert config_problems({"config": {"training": {"steps": 3}, "name": "x"}}) == []
     assert config_problems({"config": {"dataset": {"space": "kitchen", "train_count": 1}}}) == []
     assert config_problems({"store_path": "x"}) == []  # no config: nothing to check
+    assert config_problems({"config": {"dataset": {"space": "kitchen"}, "kind": "run_config"}}) == []  # full-pipeline
 
 
 def test_cross_field_rules_are_named():
