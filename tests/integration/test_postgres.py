@@ -48,7 +48,8 @@ def databases() -> Iterator[list[str]]:
         pytest.skip(f"PostgreSQL client tools missing ({', '.join(missing)}): apt-get install postgresql-client")
     probe = _pg("psql", "-d", urlsplit(ADMIN).path.lstrip("/") or "postgres", "-Atc", "select 1", check=False)
     if probe.returncode != 0:
-        pytest.skip(f"no PostgreSQL at {ADMIN} ({probe.stderr.strip()[:200]}): the Prefect-on-PostgreSQL tests need "
+        reason = (probe.stderr.strip().splitlines() or ["no answer"])[0][:200]
+        pytest.skip(f"no PostgreSQL at {ADMIN} ({reason}): the Prefect-on-PostgreSQL tests need "
                     "one (MCDP_TEST_POSTGRES=postgresql://HOST:PORT/DB)")
     made: list[str] = []
     yield made
