@@ -59,8 +59,8 @@ class DatasetConfig(StrictModel):
     item's index (a finished dataset then renders only the new items). ``space`` plus the counts
     is shorthand for a one-space list."""
 
-    spaces: list[SpaceItems] = Field(min_length=1, max_length=256, description="several scenes: a space and its "
-                                     "counts each (one scene: space and the counts above)")
+    spaces: list[SpaceItems] = Field(min_length=1, max_length=256, title="Spaces: several scenes, a space and its "
+                                     "counts each (one scene: the fields above)")
     render: RenderSettings = Field(RenderSettings(), description="resolution and samples of every item")
 
     @model_validator(mode="before")
