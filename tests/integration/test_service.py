@@ -172,7 +172,7 @@ def test_job_variables_beyond_working_dir_are_refused_by_the_server(served, tmp_
     from prefect.deployments import run_deployment
     from prefect.exceptions import PrefectHTTPStatusError
 
-    config = tiny_config(tmp_path / "work", name="jobvars").model_dump(mode="json")
+    config = {"dataset": tiny_config(tmp_path / "work", name="jobvars").model_dump(mode="json")["dataset"]}
 
     async def create():
         return await run_deployment("generate-dataset/generate-dataset", parameters={"config": config},
