@@ -192,6 +192,9 @@ class TrainingConfig(StrictModel):
             default = prop.pop("default")
             prop["description"] = (f"{prop['description']}; " if "description" in prop else "") + \
                 f"unset: the checkpoint's when fine-tuning, else {default!r}"
+            if prop.get("type") == "boolean":  # a choice, not a checkbox: a form sends an unticked box as false
+                del prop["type"]
+                prop["enum"] = [True, False]
         return schema
 
 

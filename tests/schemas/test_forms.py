@@ -50,4 +50,6 @@ def test_no_form_default_is_a_whole_section_or_an_architecture_field():
     training = schema["$defs"]["TrainingConfig"]["properties"]
     assert [f for f in ARCHITECTURE_FIELDS if "default" in training[f]] == []
     assert "unset: the checkpoint's when fine-tuning, else 5" in training["kernel_size"]["description"]
+    # a choice, not a checkbox: the V1 UI sends an unticked box as false
+    assert training["residual"]["enum"] == [True, False] and "type" not in training["residual"]
     assert training["steps"]["default"] == 400  # the others keep theirs
