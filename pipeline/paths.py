@@ -9,11 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from schemas.io import REPO
-from schemas.run import RunConfig
+from schemas.io import CONFIGS_DIR, REPO
+from schemas.run import RunView
 
-#: The shipped run configs and the built-in scenes' perturbation spaces (``perturbations/``).
-CONFIGS_DIR = REPO / "configs"
+#: ``CONFIGS_DIR`` (defined beside the config loader, which reads it): the shipped run configs
+#: and the built-in scenes' perturbation spaces (``perturbations/``).
+__all__ = ["CONFIGS_DIR", "MODELS_DIR", "RunPaths"]
 #: The shipped library models, each with its JSON card.
 MODELS_DIR = REPO / "models"
 
@@ -23,7 +24,8 @@ class RunPaths:
     root: Path
 
     @classmethod
-    def of(cls, config: RunConfig) -> RunPaths:
+    def of(cls, config: RunView) -> RunPaths:
+        """The outputs of the run ``config`` (a run config or a view of one) describes."""
         return cls(Path(config.work_dir) / config.name)
 
     @property
@@ -41,6 +43,10 @@ class RunPaths:
     @property
     def report_dir(self) -> str:
         return str(self.root / "report")
+
+    @property
+    def denoised_dir(self) -> str:
+        return str(self.root / "denoised")
 
     @property
     def prefect_home(self) -> str:

@@ -1,4 +1,4 @@
-"""`mcdp serve | submit | status | cancel`: the pipeline as a service on a Prefect server
+"""`mcdp server | serve | submit | status | cancel`: the pipeline as a service on a Prefect server
 (``PREFECT_API_URL``)."""
 from __future__ import annotations
 
@@ -27,12 +27,31 @@ NO_SERVER = ("PREFECT_API_URL is not set: start a server (`prefect server start`
 STATES_HELP = "exit code: 0 Completed, 1 Failed, 3 Cancelled, 4 Crashed"
 
 
-def _api(quiet_logs: bool = True) -> str:
-    from services.env import configure_client
+def _api(quiet_logs: bool = True, reachable: bool = True) -> str:
+    """The API URL, checked to be a Prefect API (exit 5 naming what answered otherwise);
+    ``reachable=False``: a server that does not answer yet is let through (workers wait for it)."""
+    import httpx
 
-    url = configure_client(quiet_logs)
+    from services.env import SecretFileError, configure_client
+    from services.errors import EXIT_SERVER
+    from services.probe import not_an_api
+
+    try:
+        url = configure_client(quiet_logs)
+    except SecretFileError as exc:
+        fail(str(exc))
     if url is None:
         fail(NO_SERVER)
+    try:
+        problem = not_an_api(url)
+    except httpx.RequestError:
+        if reachable:
+            raise
+        err.print(f"[yellow]note[/]: the Prefect server at {url} does not answer yet; the workers keep trying "
+                  "(/health answers 503 until they poll)", highlight=False)
+        return url
+    if problem:
+        fail(problem, EXIT_SERVER)
     return url
 
 
@@ -52,8 +71,9 @@ def _pools(names: list[str]) -> list[str]:
 
 def serve(
     config: Path | None = typer.Option(None, "--config", help="run config that prefills every deployment's "
-                                       "parameter form and feeds the schedules (without it the "
-                                       "schedules are registered inactive)"),
+                                       "parameter form (the sections each uses) and feeds the schedules"),
+    schedules: str = typer.Option("off", "--schedules", help="on: the nightly-evaluation and scheduled-training "
+                                  "schedules run (needs --config); off: they are registered paused"),
     runs_dir: Path | None = typer.Option(None, "--runs-dir", help="work_dir of the --config defaults instead "
                                          "of the config's own (e.g. a shared volume)"),
     pool: list[str] = typer.Option(list(POOLS), "--pool", help="pools this process works: cpu, gpu (repeat)"),
@@ -99,12 +119,17 @@ def serve(
     pools = _pools(pool)
     if render_pool not in POOLS:
         fail(f"--render-pool: {render_pool!r} is not a pool; use {' or '.join(POOLS)}")
-    defaults = load_run_config(config, "mcdp serve") if config is not None else None
+    if schedules not in ("on", "off"):
+        fail(f"--schedules: {schedules!r} is neither on nor off")
+    if schedules == "on" and config is None:
+        fail("--schedules on: the scheduled runs need a run config; give --config")
+    # resolved first, so the config's relative paths are absolute wherever a flow run starts
+    defaults = load_run_config(config.resolve(), "mcdp serve") if config is not None else None
     if runs_dir is not None:
         if defaults is None:
             fail("--runs-dir: it replaces the work_dir of --config; give --config too")
         defaults = defaults.model_copy(update={"work_dir": str(runs_dir)})
-    url = _api(quiet_logs=False)
+    url = _api(quiet_logs=False, reachable=register)
     from services import infra
     from services.serve import polling, serve_http, until_signal
     from services.serve import register as register_all
@@ -115,12 +140,13 @@ def serve(
     if register:
         names = asyncio.run(register_all(
             defaults, render_pool=render_pool, nightly_cron=nightly_cron, training_cron=training_cron,
-            working_dir=str(workdir.resolve()), gpu_slots=gpu_slots or max(infra.visible_gpus(), 1),
-            resubmissions=resubmissions, zombie_after_s=zombie_after, say=say))
+            schedules=schedules == "on", working_dir=str(workdir.resolve()),
+            gpu_slots=gpu_slots or max(infra.visible_gpus(), 1), resubmissions=resubmissions,
+            zombie_after_s=zombie_after, say=say))
         say(f"[green]registered[/] {len(names)} deployments on {url}")
-        if defaults is None:
-            say("[yellow]note[/]: no --config, so the nightly-evaluation and scheduled-training "
-                "schedules are inactive")
+        if schedules == "off":
+            say("[yellow]note[/]: the nightly-evaluation and scheduled-training schedules are paused "
+                "(`--schedules on` runs them)")
     for root in scene_root:
         if not root.is_dir():
             say(f"[yellow]note[/]: --scene-root {root} is not a directory (yet); scenes under it are allowed")
@@ -207,10 +233,10 @@ def status(run_id: str = typer.Argument(..., help="flow run id")) -> None:
         nodes = asyncio.run(read_tree(rid))
     except ObjectNotFound:
         fail(f"no flow run {rid} on the server", 1)
-    table = Table("flow", "run", "state", "task runs")
+    table = Table("flow", "run", "state", "run time", "task runs")
     for n in nodes:
         tasks = ", ".join(f"{k.lower()} {v}" for k, v in sorted(n.tasks.items())) or "-"
-        table.add_row(n.label, n.run.name, n.state, tasks)
+        table.add_row(n.label, n.run.name, n.state, n.run_time, tasks)
     err.print(table)
     err.print(run_url(rid), highlight=False)
     print(json.dumps({"flow_run_id": str(rid), "state": nodes[0].state, "url": run_url(rid),
@@ -237,7 +263,27 @@ def cancel(run_id: str = typer.Argument(..., help="flow run id")) -> None:
     err.print(f"[green]cancelling[/] flow run {rid}")
 
 
+def server(host: str = typer.Option("127.0.0.1", "--host", help="address to listen on (0.0.0.0: every "
+                                   "interface)"),
+           port: int = typer.Option(4200, "--port", min=1, max=65535)) -> None:
+    """Run the Prefect server (API, UI, scheduler and the other services) with mcdp's check on new
+    flow runs: an mcdp deployment's run whose config breaks a rule of the models (cross-field
+    ones included) is refused (422, the field named) and never created.
+
+    Settings are Prefect's (PREFECT_SERVER_*: database, auth string, retention); secrets may come
+    from files (PREFECT_SERVER_DATABASE_PASSWORD_FILE, PREFECT_SERVER_API_AUTH_STRING_FILE)."""
+    from services.env import SecretFileError, load_secret_files
+
+    try:
+        load_secret_files()
+    except SecretFileError as exc:
+        fail(str(exc))
+    from services.api_server import run
+
+    run(host, port)
+
+
 def register(app: typer.Typer) -> None:
-    for command in (serve, submit, status, cancel):
+    for command in (server, serve, submit, status, cancel):
         app.command()(command)
 

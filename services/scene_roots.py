@@ -11,8 +11,8 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from pipeline.paths import CONFIGS_DIR
-from schemas.io import SpecError, load, repo_path
-from schemas.run import RunConfig
+from schemas.io import SpecError, load, repo_path, space_file
+from schemas.run import RunView
 from schemas.spec import PerturbationSpace
 
 
@@ -38,12 +38,13 @@ def _spaces(model: BaseModel, base: Path) -> Iterator[tuple[str, PerturbationSpa
     if isinstance(model, PerturbationSpace):
         yield "", model
         return
-    if not isinstance(model, RunConfig):
+    if not isinstance(model, RunView):  # a run config, or a view of one (a served flow's config)
         return
-    for n, entry in enumerate(model.dataset.spaces):
+    dataset, evaluation = getattr(model, "dataset", None), getattr(model, "evaluation", None)
+    for n, entry in enumerate(dataset.spaces if dataset else []):
         yield f"dataset.spaces.{n}.space", entry.space if isinstance(entry.space, PerturbationSpace) \
-            else base / entry.space
-    for n, name in enumerate(model.evaluation.held_out_spaces or []):
+            else space_file(entry.space, base)
+    for n, name in enumerate(evaluation.held_out_spaces or [] if evaluation else []):
         yield f"evaluation.held_out_spaces.{n}", repo_path(name)
 
 

@@ -27,7 +27,7 @@ from pipeline.report.summary import headline_markdown
 from pipeline.train.device import resolve_device
 from pipeline.train.loop import CHECKPOINT_NAME
 from schemas.report import EvaluationReport
-from schemas.run import EvaluationConfig, RunConfig
+from schemas.run import EvaluationConfig, EvaluationRun, NightlyRun
 
 HISTORY_DIR = "nightly"
 
@@ -54,7 +54,7 @@ def publish(report_json: str, report_html: str) -> None:
 
 
 @flow(name="evaluate-model")
-def evaluate_model(config: RunConfig, model_path: str | None = None, store_path: str | None = None,
+def evaluate_model(config: EvaluationRun, model_path: str | None = None, store_path: str | None = None,
                    out_dir: str | None = None) -> dict[str, str]:
     """Evaluate ``model_path`` (default: the run's trained checkpoint) on the store's test items
     (default: the run's store) and the held-out items; returns the report paths."""
@@ -67,7 +67,7 @@ def evaluate_model(config: RunConfig, model_path: str | None = None, store_path:
 
 
 @flow(name="nightly-evaluation")
-def nightly_evaluation(config: RunConfig, date: str | None = None) -> dict[str, str]:
+def nightly_evaluation(config: NightlyRun, date: str | None = None) -> dict[str, str]:
     """Evaluate the newest checkpoint under ``config.work_dir`` on the run's test set (rendered
     first if missing; the same items every night) and append the night (``date``, default
     today, UTC) to WORK_DIR/nightly/; returns the report paths and the history index."""

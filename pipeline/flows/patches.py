@@ -7,7 +7,7 @@ from prefect import flow, task
 from pipeline.flows.compose import SERIAL
 from pipeline.flows.scaling import task_runner
 from pipeline.paths import RunPaths
-from schemas.run import PatchConfig, RunConfig
+from schemas.run import PatchConfig, PatchesRun
 
 
 @task(retries=1, task_run_name="extract-patches")
@@ -17,7 +17,7 @@ def extract_task(store_path: str, cfg: PatchConfig, out_path: str, scenes: list[
 
 
 @flow(name="extract-patches", task_runner=task_runner())
-def extract_patches(config: RunConfig, store_path: str | None = None, out_path: str | None = None) -> str:
+def extract_patches(config: PatchesRun, store_path: str | None = None, out_path: str | None = None) -> str:
     """Extract training patches from the store's training items (a patch store already made from
     the same items with the same settings is kept); returns the patch store path."""
     paths = RunPaths.of(config)

@@ -1,4 +1,4 @@
-"""A real Prefect server (SQLite in a temp PREFECT_HOME) with the deployments registered by
+"""A real Prefect server (`mcdp server`, SQLite in a temp PREFECT_HOME) with the deployments registered by
 `mcdp serve --no-work`, started once for the integration tests; `mcdp serve --no-register`
 workers started per module (``served``) or per test (``start_worker``), each in its own session
 so that a test can stop it, or kill it with everything it started."""
@@ -124,15 +124,16 @@ class Server:
 
 
 def start_server(home: Path, extra_env: dict[str, str] | None = None) -> tuple[subprocess.Popen, Server]:
-    """`prefect server start` on a free port with its state in ``home``; waits for /api/health."""
+    """`mcdp server` (Prefect's server with mcdp's check on new runs) on a free port with its state
+    in ``home`` (or ``extra_env``'s database); waits for /api/health."""
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     base = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_")}
     env = {**base, "PREFECT_HOME": str(home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
            "PREFECT_UI_API_URL": f"{url}/api", "PYTHONPATH": str(REPO), **(extra_env or {})}
     log = open(home / "server.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "prefect", "server", "start", "--host", "127.0.0.1",
-                             "--port", str(port)], env=env, stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen([MCDP, "server", "--host", "127.0.0.1", "--port", str(port)], env=env, stdout=log,
+                            stderr=subprocess.STDOUT)
     deadline = time.monotonic() + START_TIMEOUT_S
     while not healthy(f"{url}/api/health"):
         if proc.poll() is not None or time.monotonic() > deadline:
@@ -151,10 +152,16 @@ def prefect_server(tmp_path_factory) -> Iterator[Server]:
     stop(proc)
 
 
-def ui_config(work_dir: Path):
-    """The tiny run config with a lean evaluation (noisy input and the run's model only), so a
-    full-pipeline run from the UI takes tens of seconds."""
-    cfg = tiny_config(work_dir, name="ui")
+def served_config(work_dir: Path, name: str = "served"):
+    """The shipped quickstart as these tests serve it: `tiny_config`'s sizes (32x32, 5 items),
+    but the quickstart's own training block (fine-tuning models/library-full.pt, its network and
+    rates) cut to 4 steps, and a lean evaluation (noisy input and the run's model), so a
+    full-pipeline run takes tens of seconds."""
+    from schemas.io import load
+
+    cfg = tiny_config(work_dir, name=name)
+    cfg.training = load(REPO / "configs" / "quickstart.yaml").training
+    cfg.training.steps, cfg.training.validate_every = 4, 2
     cfg.evaluation.methods = ["noisy", "kpcn"]
     cfg.evaluation.model_sweep.enabled = False
     cfg.evaluation.held_out_spaces = []
@@ -166,16 +173,16 @@ def ui_config(work_dir: Path):
 class Registered:
     server: Server
     root: Path  #: --workdir of the registration and the workers
-    work_dir: Path  #: where the default run config (served as every form's default) writes
+    work_dir: Path  #: where the default run config (``served_config``, every form's default) writes
     deployments: list[str]
 
 
 @pytest.fixture(scope="session")
 def registered(prefect_server: Server, tmp_path_factory) -> Registered:
-    """`mcdp serve --no-work --config ui.json`: pools, limit, automations, deployments."""
+    """`mcdp serve --no-work --config served.json`: pools, limit, automations, deployments."""
     root = tmp_path_factory.mktemp("served")
-    defaults = root / "ui.json"
-    defaults.write_text(ui_config(root / "work").model_dump_json())
+    defaults = root / "served.json"
+    defaults.write_text(served_config(root / "work").model_dump_json(exclude_unset=True))
     res = prefect_server.mcdp("serve", "--no-work", "--config", str(defaults), "--workdir", str(root),
                               "--zombie-after", str(ZOMBIE_AFTER_S))
     assert res.returncode == 0, res.stderr[-3000:]
