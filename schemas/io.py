@@ -146,8 +146,12 @@ def _beside(config: str | Path, value: str) -> Path:
 
 
 def _input(config: str | Path, value: str) -> str:
-    """An input file ``config`` names: beside it, then repository-relative when it lies in ``REPO``."""
+    """An input file ``config`` names: beside it, else (a relative path that is not beside it but is
+    in the repository, as a saved config or a form writes ``models/library-full.pt``) the
+    repository's; kept repository-relative when it lies in ``REPO``."""
     path = Path(os.path.abspath(_beside(config, value)))
+    if not path.exists() and not Path(value).is_absolute() and (REPO / value).exists():
+        path = REPO / value
     return path.relative_to(REPO).as_posix() if path.is_relative_to(REPO) else str(path)
 
 

@@ -54,8 +54,11 @@ def crash_zombies(after_s: float = ZOMBIE_AFTER_S) -> AutomationCore:
 
 
 def _same(a: AutomationCore, b: AutomationCore) -> bool:
+    """Equal in every field but the owner; compared as Python values, not JSON, because the
+    triggers' event sets (``after``, ``expect``) dump as lists in hash order, which differs
+    between processes."""
     fields = set(AutomationCore.model_fields) - {"owner_resource"}
-    return a.model_dump(mode="json", include=fields) == b.model_dump(mode="json", include=fields)
+    return a.model_dump(include=fields) == b.model_dump(include=fields)
 
 
 async def ensure_automation(client: PrefectClient, automation: AutomationCore) -> str:

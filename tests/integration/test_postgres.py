@@ -103,19 +103,6 @@ def _snapshot(server: Server) -> tuple[dict[str, str], dict[str, str]]:
     return server.call(read)
 
 
-def _submitted_by(server: Server, run_id: str) -> str:
-    """The worker that started flow run ``run_id``, from the run's log."""
-    from prefect.client.orchestration import get_client
-    from prefect.client.schemas.filters import LogFilter, LogFilterFlowRunId
-
-    async def read():
-        async with get_client() as client:
-            return await client.read_logs(LogFilter(flow_run_id=LogFilterFlowRunId(any_=[uuid.UUID(run_id)])))
-
-    (line,) = [m.message for m in server.call(read) if "submitting flow run" in m.message]
-    return line.split("'")[1]
-
-
 def test_two_workers_share_the_runs_of_a_server_on_postgres(pg_registered, tmp_path):
     registered, _ = pg_registered
     workers = [launch_worker(registered, f"pg-worker-{n}", "--pool", "cpu", "--limit", "1") for n in range(2)]
@@ -132,8 +119,10 @@ def test_two_workers_share_the_runs_of_a_server_on_postgres(pg_registered, tmp_p
             ids.append(json.loads(res.stdout.splitlines()[-1])["flow_run_id"])
         wait_until(lambda: set(_snapshot(registered.server)[1].get(i) for i in ids) == {"COMPLETED"}, 400,
                    "both runs to complete", poll_s=1)
-        by = [_submitted_by(registered.server, i) for i in ids]
-        assert len(set(by)) == 2, by  # one each: --limit 1, polled by both
+        # one each (--limit 1, polled by both): both may log "submitting" for a run and one abort
+        # it, so what counts is the worker that handed the run to its infrastructure
+        started = [w.output().count("submitted to infrastructure") for w in workers]
+        assert started == [1, 1], [w.output()[-2000:] for w in workers]
     finally:
         for w in workers:
             stop(w.proc)

@@ -100,3 +100,18 @@ def test_input_files_resolve_beside_the_config_and_stay_repository_relative_insi
     assert inside.evaluation.held_out_spaces == [f"{tmp_path.name}/perturbations/kitchen.yaml"]
     assert inside.evaluation.models[0].path == "models/library-full.pt"
     assert outside.evaluation.models[0].path == str(repo / "models" / "library-full.pt")
+
+
+def test_a_saved_config_outside_the_repository_keeps_finding_the_repository_files_it_names(tmp_path):
+    """What `mcdp serve --config` and a form do: the quickstart, loaded (``models/library-full.pt``
+    repository-relative) and saved elsewhere, loads back naming the same shipped model, while a
+    file that does exist beside the saved config still wins."""
+    quick = load(REPO / "configs" / "quickstart.yaml")
+    saved = tmp_path / "served.json"
+    saved.write_text(quick.model_dump_json(exclude_unset=True))
+    again = load(saved)
+    assert again.training.init_from == "models/library-full.pt"
+    assert repo_path(again.training.init_from).is_file()
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "library-full.pt").write_bytes(b"mine")
+    assert load(saved).training.init_from == str(tmp_path / "models" / "library-full.pt")

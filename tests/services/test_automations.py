@@ -2,6 +2,7 @@
 from datetime import timedelta
 from uuid import uuid4
 
+import pytest
 from prefect.events.schemas.automations import Posture
 from prefect.events.schemas.events import RelatedResource, Resource
 
@@ -36,3 +37,18 @@ def test_runs_without_heartbeats_are_crashed_after_the_timeout():
     assert trigger.for_each == {"prefect.resource.id"}
     (action,) = automation.actions
     assert action.state.value == "CRASHED" and action.force is True
+
+
+@pytest.mark.parametrize("order", [sorted, lambda events: sorted(events, reverse=True)])
+def test_an_automation_read_back_with_its_event_sets_in_another_order_is_unchanged(order):
+    """The server hands the trigger's ``after``/``expect`` back as lists in whatever order the
+    registering process's hashing gave them; registration must not call that an update."""
+    from prefect.events.schemas.automations import AutomationCore
+
+    from services.automations import _same
+
+    mine = crash_zombies(after_s=30)
+    doc = mine.model_dump(mode="json")
+    doc["trigger"]["expect"] = order(doc["trigger"]["expect"])
+    assert _same(AutomationCore.model_validate(doc), mine)
+    assert not _same(AutomationCore.model_validate(doc), crash_zombies(after_s=31))
