@@ -35,6 +35,19 @@ def scene_cache(tmp_path_factory) -> str:
         os.environ["MCDP_SCENE_CACHE"] = old
 
 
+@pytest.fixture(scope="session", autouse=True)
+def oidn_cache(tmp_path_factory) -> str:
+    """OIDN's networks are identified in the installed library once per session, into a
+    temporary cache (never the user's)."""
+    old = os.environ.get("MCDP_OIDN_CACHE")
+    os.environ["MCDP_OIDN_CACHE"] = str(tmp_path_factory.mktemp("oidn_cache"))
+    yield os.environ["MCDP_OIDN_CACHE"]
+    if old is None:
+        os.environ.pop("MCDP_OIDN_CACHE")
+    else:
+        os.environ["MCDP_OIDN_CACHE"] = old
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "pipeline_data: uses the real rendered `tiny_store`")
 
