@@ -3,8 +3,14 @@
 Inputs follow docs/exr-channels.md: one multi-layer EXR as written by `mcdp export`
 (``*_full_spp*.exr``: every layer and its ``_var``) as ``--color``, and/or one file per feature
 (``--albedo a.exr`` holding layers ``albedo`` and ``albedo_var``, ...) that replace the layers of
-the same names. The output EXR has one ``color`` layer. Human output goes to stderr, the last
-stdout line is one JSON object.
+the same names. The output EXR has one ``color`` layer.
+
+``--model`` may also be an OIDN-family model, run inside OIDN itself (``pipeline.oidn.engine``): a
+``.tza`` weight file (``mcdp models export``), an OIDN-family checkpoint (``.pt``) or
+``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``,
+layers that no shipped library model can use get OIDN's stock network for them (``oidn:rt_hdr``
+for colour, ``oidn:rt_hdr_alb`` with albedo). Layers a model does not use are ignored with a
+warning. Human output goes to stderr, the last stdout line is one JSON object.
 
 Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
 the inputs, or more than
@@ -21,6 +27,8 @@ import numpy as np
 import typer
 
 from services.console import fail, say
+
+OIDN_FOR_LAYERS = {("albedo", "normal"): "oidn:rt_hdr_alb_nrm", ("albedo",): "oidn:rt_hdr_alb", (): "oidn:rt_hdr"}
 
 FEATURE_OPTIONS = ("albedo", "normal", "depth", "visibility")
 #: Exit code when the denoised image would hold NaN or infinite values.
@@ -65,6 +73,93 @@ def gather_buffers(color: Path, features: dict[str, Path | None]) -> dict:
     return buffers
 
 
+def warn_unused(buffers: dict, used: tuple[str, ...], label: str) -> None:
+    """Warn (stderr) about layers of ``buffers`` that the model ``label`` does not use."""
+    unused = sorted(set(buffers) - set(used))
+    if unused:
+        say("warning:", "yellow", f"ignoring layers {', '.join(unused)}: {label} uses {', '.join(used)}")
+
+
+def is_oidn_source(model: Path) -> bool:
+    """Whether ``--model`` names an OIDN-family model (``oidn:<network>``, ``.tza``, OIDN checkpoint)."""
+    from pipeline.oidn.checkpoint import is_oidn_checkpoint
+
+    text = str(model)
+    return text.startswith("oidn:") or text.endswith(".tza") or (model.is_file() and is_oidn_checkpoint(model))
+
+
+def default_oidn(buffers: dict) -> Path:
+    """OIDN's stock network for the colour and the auxiliary layers among ``buffers``."""
+    return Path(next(v for k, v in OIDN_FOR_LAYERS.items() if set(k) <= set(buffers)))
+
+
+def denoise_with_oidn(source: Path, buffers: dict, out: Path, color: Path, quality: str, threads: int,
+                      clean_aux: bool, max_nonfinite: float) -> None:
+    """``mcdp denoise`` with an OIDN-family model, run by OIDN: write ``out``, print the summary."""
+    from dataclasses import replace
+
+    from pipeline.export.exr import read_exr_attrs
+    from pipeline.oidn.engine import OIDNModelError, load_model
+    from pipeline.oidn.runtime import QUALITIES
+    from pipeline.train.checkpoint import check_buffers
+
+    if quality not in QUALITIES:
+        fail(f"--quality: {quality!r}; choose one of {', '.join(QUALITIES)}")
+    try:
+        model = load_model(str(source))
+    except (OIDNModelError, ValueError, KeyError) as exc:
+        fail(f"--model: cannot use {source}: {str(exc).strip(chr(39))}")
+    if clean_aux:
+        model = replace(model, prefilters={}, clean_aux=True)
+    missing = [slot for slot in model.slots if slot not in buffers]
+    if missing:
+        fail(f"--color: {model.label} needs {', '.join(model.slots)}; pass {', '.join('--' + m for m in missing)}")
+    warn_unused(buffers, model.slots, model.label)
+    images = {slot: buffers[slot] for slot in model.slots}
+    try:
+        h, w = check_buffers(images, model.slots)
+    except ValueError as exc:
+        fail(f"--color: {exc}")
+    bad = check_nonfinite(images, h, w, max_nonfinite)
+    start = time.perf_counter()
+    result = model.denoise(images, quality, threads)
+    seconds = time.perf_counter() - start
+    write_output(out, result, read_exr_attrs(str(color)))
+    say("denoised", "green", f"{w}x{h} in {seconds:.2f} s by OIDN with {model.label} (quality {quality}; inputs: "
+        f"{', '.join(model.slots)}{', prefiltered' if model.prefilters else ''}) -> {out}")
+    print(json.dumps({"out": str(out), "width": w, "height": h, "seconds": round(seconds, 4), "model": str(source),
+                      "engine": "oidn", "inputs": list(model.slots), "quality": quality,
+                      "prefiltered": sorted(model.prefilters), "nonfinite_input_pixels": bad}))
+
+
+def check_nonfinite(buffers: dict, h: int, w: int, max_nonfinite: float) -> int:
+    """Pixels of ``buffers`` holding NaN/Inf; exit 2 when more than ``max_nonfinite`` of them."""
+    from pipeline.train.checkpoint import nonfinite_pixels
+
+    bad = nonfinite_pixels(buffers)
+    if bad > max_nonfinite * h * w:
+        fail(f"--color: {bad} of {h * w} input pixels ({bad / (h * w):.1%}) hold NaN or infinite values, more "
+             f"than --max-nonfinite {max_nonfinite:g}; fix the render or raise --max-nonfinite")
+    return bad
+
+
+def write_output(out: Path, result: np.ndarray, attrs: dict) -> None:
+    """Write the denoised ``result`` (H, W, 3) to ``out``; exit 3 if it holds NaN/Inf, 2 if unwritable."""
+    from pipeline.export.exr import write_exr
+
+    h, w = result.shape[:2]
+    nonfinite_out = int((~np.isfinite(result)).any(axis=-1).sum())
+    if nonfinite_out:
+        fail(f"the denoised image would hold {nonfinite_out} of {h * w} pixels with NaN or infinite values; "
+             f"nothing written to {out} (an input far outside the training range, or a broken model)",
+             EXIT_NONFINITE_OUTPUT)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_exr(str(out), {"color": result}, {**attrs, "half": "denoised"})
+    except OSError as exc:
+        fail(f"--out: cannot write {out} ({exc.strerror or exc}); give a path in a folder you can write")
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``denoise`` command to ``app``."""
 
@@ -86,24 +181,29 @@ def register(app: typer.Typer) -> None:
         max_nonfinite: float = typer.Option(0.01, "--max-nonfinite", min=0.0, max=1.0,
                                             help="largest share of input pixels with NaN/Inf values (zeroed "
                                                  "before denoising) that is accepted; above it exit 2"),
+        quality: str = typer.Option("high", "--quality", help="OIDN models: OIDN's quality (fast, balanced, high)"),
+        threads: int = typer.Option(0, "--threads", min=0, help="OIDN models: CPU threads (0: all available)"),
+        clean_aux: bool = typer.Option(False, "--clean-aux", help="OIDN models: albedo and normal are already "
+                                                                  "clean (OIDN's cleanAux): skip the prefilters"),
     ) -> None:
         """Denoise an image of any resolution with a trained model, tile by tile. Without --model
         the shipped library model for the layers given is used: every pipeline buffer with
         variances (`mcdp export` files) -> the full model; colour + albedo + normal (what any
-        renderer writes) -> the albedo_normal model."""
-        from pipeline.export.exr import read_exr_attrs, write_exr
-        from pipeline.train.checkpoint import check_buffers, load_denoiser, nonfinite_pixels
-        from pipeline.train.shipped import feature_set_for, needed_layers, shipped_model
+        renderer writes) -> the albedo_normal model; colour alone (or with albedo) -> OIDN's own
+        network for those layers, run by OIDN. OIDN-family models (.tza, OIDN .pt, oidn:NAME) run
+        inside OIDN at --quality on --threads."""
+        from pipeline.export.exr import read_exr_attrs
+        from pipeline.train.checkpoint import check_buffers, load_denoiser
+        from pipeline.train.shipped import feature_set_for, shipped_model
 
         features = dict(zip(FEATURE_OPTIONS, (albedo, normal, depth, visibility)))
         buffers = gather_buffers(color, features)
         if model is None:
             feature_set = feature_set_for(buffers)
-            if feature_set is None:
-                fail(f"--color: got layers {', '.join(sorted(buffers))}; the shipped models need {needed_layers()}: "
-                     "pass --albedo and --normal (or --model)")
-            model = shipped_model(feature_set)
+            model = shipped_model(feature_set) if feature_set else default_oidn(buffers)
         check_output(out, {"--color": color, **{f"--{k}": v for k, v in features.items()}, "--model": model})
+        if is_oidn_source(model):
+            return denoise_with_oidn(model, buffers, out, color, quality, threads, clean_aux, max_nonfinite)
         if not model.is_file():
             fail(f"--model: no such checkpoint: {model}")
         try:
@@ -116,24 +216,13 @@ def register(app: typer.Typer) -> None:
         except ValueError as exc:
             fail(f"--color: {exc} for model {model.name} ({denoiser.cfg.feature_set}); pass the missing layers with "
                  "--albedo/--normal/--depth/--visibility or a full multi-layer EXR from `mcdp export`")
+        warn_unused(buffers, names, model.name)
         buffers = {k: buffers[k] for k in names}
-        bad = nonfinite_pixels(buffers)
-        if bad > max_nonfinite * h * w:
-            fail(f"--color: {bad} of {h * w} input pixels ({bad / (h * w):.1%}) hold NaN or infinite values, more "
-                 f"than --max-nonfinite {max_nonfinite:g}; fix the render or raise --max-nonfinite")
+        bad = check_nonfinite(buffers, h, w, max_nonfinite)
         start = time.perf_counter()
         result = denoiser.denoise(buffers, tile=tile)
         seconds = time.perf_counter() - start
-        nonfinite_out = int((~np.isfinite(result)).any(axis=-1).sum())
-        if nonfinite_out:
-            fail(f"the denoised image would hold {nonfinite_out} of {h * w} pixels with NaN or infinite values; "
-                 f"nothing written to {out} (an input far outside the training range, or a broken model)",
-                 EXIT_NONFINITE_OUTPUT)
-        try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            write_exr(str(out), {"color": result}, {**read_exr_attrs(str(color)), "half": "denoised"})
-        except OSError as exc:
-            fail(f"--out: cannot write {out} ({exc.strerror or exc}); give a path in a folder you can write")
+        write_output(out, result, read_exr_attrs(str(color)))
         say("denoised", "green", f"{w}x{h} in {seconds:.2f} s with {model.name} (inputs: "
             f"{denoiser.cfg.feature_set}: {', '.join(names)}) -> {out}"
             + (f" ({bad} non-finite input pixels zeroed)" if bad else ""))

@@ -1,5 +1,6 @@
-"""`mcdp models list|retrain`: the shipped library models (``models/``), and the one command that
-retrains them from the library dataset (wired in by ``register``).
+"""`mcdp models list|retrain|export`: the shipped library models (``models/``), the one command that
+retrains them from the library dataset, and the export of an OIDN-family model as OIDN weight
+files (wired in by ``register``).
 
 Human output goes to stderr; the last stdout line is one JSON object."""
 from __future__ import annotations
@@ -57,9 +58,38 @@ def build_card(model: Path, config_path: Path, feature_set: str, store: str, pat
     }
 
 
+def export_oidn(name: str, out: Path) -> dict:
+    """Write the OIDN-family model ``name`` (a checkpoint path, a file in ``models/``, or
+    ``oidn:<network>``) as TZA files at ``out`` (+ ``NAME.albedo.tza`` / ``NAME.normal.tza`` for a
+    clean-aux model's prefilters) and its Apache-2.0 notice as ``NAME.NOTICE``; returns the summary."""
+    from pipeline.core.atomic import write_bytes, write_text
+    from pipeline.oidn.checkpoint import NOTICE, OIDNCheckpointError
+    from pipeline.oidn.engine import OIDNModelError, export_blobs, export_files, load_network
+
+    source = name
+    if not name.startswith("oidn:") and not Path(name).exists() and (MODELS_DIR / name).exists():
+        source = str(MODELS_DIR / name)
+    elif not name.startswith("oidn:") and not Path(name).exists():
+        fail(f"NAME: no such model {name!r}: give an OIDN-family checkpoint (.pt), a file in {MODELS_DIR} or "
+             "oidn:<network>")
+    try:
+        network = load_network(source)
+    except (OIDNCheckpointError, OIDNModelError) as exc:
+        fail(f"NAME: cannot export {name}: {exc}")
+    files = export_files(network, out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for path, blob in zip(files, export_blobs(network).values()):
+        write_bytes(path, blob)
+    notice = out.with_name(f"{out.stem}.NOTICE")
+    write_text(notice, NOTICE)
+    return {"model": source, "network": network.spec.name, "inputs": network.spec.inputs,
+            "files": [str(p) for p in files], "notice": str(notice), "bytes": sum(p.stat().st_size for p in files)}
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``models`` command group to ``app``."""
-    group = typer.Typer(help="The shipped library models: list them, retrain them.", no_args_is_help=True)
+    group = typer.Typer(help="The shipped library models: list them, retrain them; export OIDN-family models.",
+                        no_args_is_help=True)
 
     @group.command("list")
     def list_models() -> None:
@@ -122,5 +152,23 @@ def register(app: typer.Typer) -> None:
             say("wrote", "green", f"{target} ({card['bytes'] / 1e6:.1f} MB, {card['steps']} steps, stopped by "
                 f"{card['stopped_by']})")
         print(json.dumps(written))
+
+    @group.command("export")
+    def export(
+        name: str = typer.Argument(..., help="OIDN-family checkpoint (.pt, or its name in models/) or oidn:<network>"),
+        fmt: str = typer.Option("tza", "--format", help="output format: tza (OIDN's weight file)"),
+        out: Path = typer.Option(..., "--out", help="the .tza file to write"),
+    ) -> None:
+        """Write an OIDN-family model as an OIDN weight file (TZA) that any renderer embedding OIDN
+        runs with one call, oidnSetSharedFilterData(filter, "weights", ptr, size) (docs/oidn.md);
+        the Apache-2.0 notice of OIDN's weights goes beside it as NAME.NOTICE."""
+        if fmt != "tza":
+            fail(f"--format: {fmt!r} is not supported; the one format is tza")
+        if out.suffix != ".tza":
+            fail(f"--out: {out} must end in .tza (OIDN's weight files do; mcdp denoise --model tells them by it)")
+        summary = export_oidn(name, out)
+        say("exported", "green", f"{summary['network']}-based model {name} -> {', '.join(summary['files'])} "
+            f"({summary['bytes'] / 1e6:.2f} MB) + {summary['notice']}")
+        print(json.dumps(summary))
 
     app.add_typer(group, name="models")

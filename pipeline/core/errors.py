@@ -11,7 +11,9 @@ import sys
 
 #: Module -> error type raised there for input the user must fix.
 INPUT_ERRORS = {"schemas.io": "SpecError", "pipeline.store.layout": "StoreError",
-                "pipeline.scenes.errors": "SceneError", "pipeline.train.checkpoint": "CheckpointError"}
+                "pipeline.scenes.errors": "SceneError", "pipeline.train.checkpoint": "CheckpointError",
+                "pipeline.oidn.checkpoint": "OIDNCheckpointError", "pipeline.oidn.tza": "TZAError",
+                "pipeline.oidn.engine": "OIDNModelError"}
 #: errno values of a write that the location refuses.
 UNWRITABLE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
 

@@ -5,7 +5,7 @@ A checkpoint is a ``torch.save`` dict of plain types (loadable with ``weights_on
 ``state_dict`` (network weights and normalisation statistics), ``steps`` and ``extra`` (training
 summary). It is self-contained: denoising needs no patch store. A resumable checkpoint also has
 ``training`` (``state.training_payload``). ``digest`` is ``content_digest`` of everything else
-(``pipeline.train.digest``): a checkpoint whose content no longer matches it, or whose card
+(``pipeline.core.digest``): a checkpoint whose content no longer matches it, or whose card
 (``shipped.card_path``) names another digest, is refused.
 """
 from __future__ import annotations
@@ -19,9 +19,9 @@ import torch
 from pydantic import ValidationError
 
 from pipeline.core.atomic import atomic_path
+from pipeline.core.digest import content_digest
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
-from pipeline.train.digest import content_digest
 from pipeline.train.model import DenoisingNet
 from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
 from pipeline.train.shipped import read_card

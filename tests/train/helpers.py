@@ -57,8 +57,8 @@ def randomize(model: torch.nn.Module, seed: int = 0, std: float = 0.2) -> torch.
 def resealed(ckpt: dict) -> dict:
     """``ckpt`` with its digest recomputed over its (edited) content: what a writer of that
     content would have saved, e.g. a diverged run's NaN weights."""
+    from pipeline.core.digest import content_digest
     from pipeline.train.checkpoint import DIGEST_KEY
-    from pipeline.train.digest import content_digest
 
     body = {k: v for k, v in ckpt.items() if k != DIGEST_KEY}
     return {**body, DIGEST_KEY: content_digest(body)}

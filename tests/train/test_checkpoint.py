@@ -9,8 +9,8 @@ import shutil
 import pytest
 import torch
 
+from pipeline.core.digest import content_digest
 from pipeline.train.checkpoint import DIGEST_KEY, CheckpointError, load_denoiser, read_checkpoint, save_checkpoint
-from pipeline.train.digest import content_digest
 from pipeline.train.model import DenoisingNet
 from pipeline.train.shipped import card_path, shipped_model
 from tests.train.helpers import CONFIGS, randomize

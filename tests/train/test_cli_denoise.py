@@ -154,9 +154,10 @@ def test_plain_renders_get_the_shipped_model_their_layers_allow(trained, trained
     for name in ("color", "albedo", "normal"):
         _plain_rgb(tmp_path / f"{name}.exr", buffers[name])
     args = ["denoise", "--color", str(tmp_path / "color.exr"), "--out", str(tmp_path / "out.exr")]
-    res = runner.invoke(app, args)
-    assert res.exit_code == 2 and "albedo_normal" in res.output and "--albedo and --normal" in res.output
-    assert len(res.output.strip().splitlines()) == 1
+    res = runner.invoke(app, args)  # colour alone: OIDN's own colour network, run by OIDN
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["model"] == "oidn:rt_hdr" and summary["engine"] == "oidn"
     aux = ["--albedo", str(tmp_path / "albedo.exr"), "--normal", str(tmp_path / "normal.exr")]
     res = runner.invoke(app, [*args, *aux])
     assert res.exit_code == 0, res.output
