@@ -74,7 +74,8 @@ def gather_buffers(color: Path, features: dict[str, Path | None]) -> dict:
 
 
 def warn_unused(buffers: dict, used: tuple[str, ...], label: str) -> None:
-    """Warn (stderr) about layers of ``buffers`` that the model ``label`` does not use."""
+    """Warn (stderr) about layers of ``buffers`` that the model ``label`` did not use (after the
+    output is written, so that an error stays one line)."""
     unused = sorted(set(buffers) - set(used))
     if unused:
         say("warning:", "yellow", f"ignoring layers {', '.join(unused)}: {label} uses {', '.join(used)}")
@@ -114,7 +115,6 @@ def denoise_with_oidn(source: Path, buffers: dict, out: Path, color: Path, quali
     missing = [slot for slot in model.slots if slot not in buffers]
     if missing:
         fail(f"--color: {model.label} needs {', '.join(model.slots)}; pass {', '.join('--' + m for m in missing)}")
-    warn_unused(buffers, model.slots, model.label)
     images = {slot: buffers[slot] for slot in model.slots}
     try:
         h, w = check_buffers(images, model.slots)
@@ -125,6 +125,7 @@ def denoise_with_oidn(source: Path, buffers: dict, out: Path, color: Path, quali
     result = model.denoise(images, quality, threads)
     seconds = time.perf_counter() - start
     write_output(out, result, read_exr_attrs(str(color)))
+    warn_unused(buffers, model.slots, model.label)
     say("denoised", "green", f"{w}x{h} in {seconds:.2f} s by OIDN with {model.label} (quality {quality}; inputs: "
         f"{', '.join(model.slots)}{', prefiltered' if model.prefilters else ''}) -> {out}")
     print(json.dumps({"out": str(out), "width": w, "height": h, "seconds": round(seconds, 4), "model": str(source),
@@ -216,13 +217,13 @@ def register(app: typer.Typer) -> None:
         except ValueError as exc:
             fail(f"--color: {exc} for model {model.name} ({denoiser.cfg.feature_set}); pass the missing layers with "
                  "--albedo/--normal/--depth/--visibility or a full multi-layer EXR from `mcdp export`")
-        warn_unused(buffers, names, model.name)
-        buffers = {k: buffers[k] for k in names}
-        bad = check_nonfinite(buffers, h, w, max_nonfinite)
+        used = {k: buffers[k] for k in names}
+        bad = check_nonfinite(used, h, w, max_nonfinite)
         start = time.perf_counter()
-        result = denoiser.denoise(buffers, tile=tile)
+        result = denoiser.denoise(used, tile=tile)
         seconds = time.perf_counter() - start
         write_output(out, result, read_exr_attrs(str(color)))
+        warn_unused(buffers, names, model.name)
         say("denoised", "green", f"{w}x{h} in {seconds:.2f} s with {model.name} (inputs: "
             f"{denoiser.cfg.feature_set}: {', '.join(names)}) -> {out}"
             + (f" ({bad} non-finite input pixels zeroed)" if bad else ""))
