@@ -1,4 +1,5 @@
-"""Denoising speed of our model vs Intel OIDN on the same image, in seconds per megapixel.
+"""Denoising speed of our model vs Intel OIDN on the same image, in seconds per megapixel, and of
+OIDN running user weights (a TZA blob, ``pipeline.oidn.runtime``) vs OIDN's own network.
 
 The image is a validation item of runs/quickstart/dataset.zarr (else a synthetic item) at its
 lowest total spp, upscaled (nearest) to --size x --size. Ours: ``Denoiser.denoise`` end to end
@@ -8,8 +9,14 @@ not depend on the weights). OIDN: ``pyoidn.denoise(color, albedo=..., normal=...
 quality='high')``. Both on the CPU with the same threads; one warm-up call each, then --repeats
 rounds alternating ours and OIDN, medians.
 
-    .venv/bin/python benchmarks/inference.py [--model CKPT] [--size 512] [--repeats 3]
-Last stdout line: {"ratio", "ours_s_per_mpx", "oidn_s_per_mpx", ...}; ratio = ours / OIDN.
+OIDN with user weights, colour + albedo + normal at quality high, in the same alternating rounds:
+``oidn_stock`` (OIDN's rt_hdr_alb_nrm), ``oidn_user`` (that network with every weight perturbed by
+a few percent, exported as TZA: a fine-tuned model; target within 5% of stock), and
+``oidn_user_small`` (rt_hdr_alb_nrm_small perturbed the same way; target <= 0.45x ``oidn_user``).
+
+    .venv/bin/python benchmarks/inference.py [--model CKPT] [--size 512] [--repeats 3] [--quick]
+Last stdout line: {"ratio", "ours_s_per_mpx", "oidn_s_per_mpx", "user_vs_stock", "small_vs_default", ...};
+ratio = ours / OIDN, user_vs_stock = oidn_user / oidn_stock, small_vs_default = oidn_user_small / oidn_user.
 """
 from __future__ import annotations
 
@@ -59,12 +66,41 @@ def _seconds(fns: list[Callable[[], object]], repeats: int) -> list[float]:
     return [statistics.median(ts) for ts in times]
 
 
+def _tuned_blob(name: str) -> bytes:
+    """TZA of OIDN's network ``name`` with every weight scaled by 1 + 3% noise (fixed seed)."""
+    import torch
+
+    from pipeline.oidn.network import from_weights, to_weights
+    from pipeline.oidn.tza import write_tza
+    from pipeline.oidn.weights import stock_weights
+
+    model, gen = from_weights(stock_weights(name)), torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.mul_(1 + 0.03 * torch.randn(p.shape, generator=gen))
+    return write_tza(to_weights(model))
+
+
+def _oidn_runs(buffers: dict[str, np.ndarray], threads: int) -> list[Callable[[], object]]:
+    """Stock OIDN, user default weights, user small weights: colour + albedo + normal, quality high."""
+    from pipeline.oidn.runtime import run_filter
+
+    images = {k: buffers[k] for k in ("color", "albedo", "normal")}
+    default, small = _tuned_blob("rt_hdr_alb_nrm"), _tuned_blob("rt_hdr_alb_nrm_small")
+    return [lambda: run_filter(images, "high", threads, hdr=True),
+            lambda: run_filter(images, "high", threads, default, hdr=True),
+            lambda: run_filter(images, "high", threads, small, hdr=True)]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", help="checkpoint (default: models/library-full.pt, else an untrained default network)")
     ap.add_argument("--size", type=int, default=512, help="image side in pixels")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="256 x 256, 2 repeats")
     args = ap.parse_args()
+    if args.quick:
+        args.size, args.repeats = 256, 2
 
     import pyoidn
     import torch
@@ -87,15 +123,23 @@ def main() -> None:
     color = np.clip(np.nan_to_num(buffers["color"]), 0, None)
     albedo = np.clip(buffers["albedo"], 0, 1)
     normal = np.clip(buffers["normal"], -1, 1)
-    ours, oidn = (s / mpx for s in _seconds(
+    threads = torch.get_num_threads()
+    ours, oidn, stock, user, small = (s / mpx for s in _seconds(
         [lambda: denoiser.denoise(buffers),
-         lambda: pyoidn.denoise(color, albedo=albedo, normal=normal, hdr=True, quality="high")], args.repeats))
-    print(f"{args.size}x{args.size} from {source}; torch threads {torch.get_num_threads()}", file=sys.stderr)
+         lambda: pyoidn.denoise(color, albedo=albedo, normal=normal, hdr=True, quality="high"),
+         *_oidn_runs(buffers, threads)], args.repeats))
+    print(f"{args.size}x{args.size} from {source}; torch threads {threads}", file=sys.stderr)
     print(f"ours {ours:.3f} s/Mpx ({args.model or 'default config, untrained'})", file=sys.stderr)
     print(f"oidn {oidn:.3f} s/Mpx (quality high, hdr, albedo + normal)", file=sys.stderr)
+    print(f"oidn stock rt_hdr_alb_nrm {stock:.3f} s/Mpx, user weights (default) {user:.3f} s/Mpx "
+          f"({user / stock:.3f}x, target <= 1.05x), user weights (small) {small:.3f} s/Mpx "
+          f"({small / user:.3f}x default, target <= 0.45x); {threads} OIDN threads", file=sys.stderr)
     print(json.dumps({"ratio": round(ours / oidn, 3), "ours_s_per_mpx": round(ours, 4),
-                      "oidn_s_per_mpx": round(oidn, 4), "size": args.size, "source": source,
-                      "model": args.model or "default", "torch_threads": torch.get_num_threads()}))
+                      "oidn_s_per_mpx": round(oidn, 4), "user_vs_stock": round(user / stock, 3),
+                      "small_vs_default": round(small / user, 3), "oidn_stock_s_per_mpx": round(stock, 4),
+                      "oidn_user_s_per_mpx": round(user, 4), "oidn_user_small_s_per_mpx": round(small, 4),
+                      "size": args.size, "source": source, "model": args.model or "default",
+                      "torch_threads": threads}))
 
 
 if __name__ == "__main__":

@@ -35,3 +35,9 @@ def test_damaged_or_foreign_checkpoints_are_refused(tmp_path):
         with pytest.raises(OIDNCheckpointError, match=needle):
             read_oidn_checkpoint(tmp_path / name)
     assert not is_oidn_checkpoint(tmp_path / "kpcn.pt") and not is_oidn_checkpoint(tmp_path / "junk.pt")
+
+
+def test_models_folder_carries_the_notice():
+    from tests.conftest import REPO
+
+    assert NOTICE in (REPO / "models" / "NOTICE").read_text()
