@@ -86,6 +86,24 @@ def export_oidn(name: str, out: Path) -> dict:
             "files": [str(p) for p in files], "notice": str(notice), "bytes": sum(p.stat().st_size for p in files)}
 
 
+def export_command(
+    name: str = typer.Argument(..., help="OIDN-family checkpoint (.pt, or its name in models/) or oidn:<network>"),
+    fmt: str = typer.Option("tza", "--format", help="output format: tza (OIDN's weight file)"),
+    out: Path = typer.Option(..., "--out", help="the .tza file to write"),
+) -> None:
+    """Write an OIDN-family model as an OIDN weight file (TZA) that any renderer embedding OIDN
+    runs with one call, oidnSetSharedFilterData(filter, "weights", ptr, size) (docs/oidn.md);
+    the Apache-2.0 notice of OIDN's weights goes beside it as NAME.NOTICE."""
+    if fmt != "tza":
+        fail(f"--format: {fmt!r} is not supported; the one format is tza")
+    if out.suffix != ".tza":
+        fail(f"--out: {out} must end in .tza (OIDN's weight files do; mcdp denoise --model tells them by it)")
+    summary = export_oidn(name, out)
+    say("exported", "green", f"{summary['network']}-based model {name} -> {', '.join(summary['files'])} "
+        f"({summary['bytes'] / 1e6:.2f} MB) + {summary['notice']}")
+    print(json.dumps(summary))
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``models`` command group to ``app``."""
     group = typer.Typer(help="The shipped library models: list them, retrain them; export OIDN-family models.",
@@ -153,22 +171,6 @@ def register(app: typer.Typer) -> None:
                 f"{card['stopped_by']})")
         print(json.dumps(written))
 
-    @group.command("export")
-    def export(
-        name: str = typer.Argument(..., help="OIDN-family checkpoint (.pt, or its name in models/) or oidn:<network>"),
-        fmt: str = typer.Option("tza", "--format", help="output format: tza (OIDN's weight file)"),
-        out: Path = typer.Option(..., "--out", help="the .tza file to write"),
-    ) -> None:
-        """Write an OIDN-family model as an OIDN weight file (TZA) that any renderer embedding OIDN
-        runs with one call, oidnSetSharedFilterData(filter, "weights", ptr, size) (docs/oidn.md);
-        the Apache-2.0 notice of OIDN's weights goes beside it as NAME.NOTICE."""
-        if fmt != "tza":
-            fail(f"--format: {fmt!r} is not supported; the one format is tza")
-        if out.suffix != ".tza":
-            fail(f"--out: {out} must end in .tza (OIDN's weight files do; mcdp denoise --model tells them by it)")
-        summary = export_oidn(name, out)
-        say("exported", "green", f"{summary['network']}-based model {name} -> {', '.join(summary['files'])} "
-            f"({summary['bytes'] / 1e6:.2f} MB) + {summary['notice']}")
-        print(json.dumps(summary))
+    group.command("export")(export_command)
 
     app.add_typer(group, name="models")
