@@ -13,6 +13,7 @@ from typing import Any, get_args
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from schemas.oidn import oidn_network_of
 from schemas.run import RunConfig
 from schemas.spec import BuiltinScene, PerturbationSpace
 
@@ -177,7 +178,7 @@ def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
         model = model.anchored(Path(path).parent)
     if isinstance(model, RunConfig):
         model.work_dir = str(_beside(path, model.work_dir))
-        if model.training.init_from is not None:
+        if model.training.init_from is not None and oidn_network_of(model.training.init_from) is None:
             model.training.init_from = _input(path, model.training.init_from)
         ev = model.evaluation
         for spec in ev.models:

@@ -5,11 +5,12 @@ import copy
 import functools
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, GetJsonSchemaHandler, create_model, model_validator
+from pydantic import ConfigDict, Field, GetJsonSchemaHandler, create_model, field_validator, model_validator
 from pydantic.json_schema import JsonSchemaValue
 
 from schemas.base import StrictModel
 from schemas.features import COLOR_FEATURES, FEATURE_SETS
+from schemas.oidn import OIDN_NETWORKS, oidn_network_of
 from schemas.render import RenderSettings
 from schemas.spec import BuiltinScene, PerturbationSpace
 
@@ -107,7 +108,9 @@ class PatchConfig(StrictModel):
     rotate: bool = Field(False, description="also rotate patches by random multiples of 90 degrees")
 
 
-Loss = Literal["mse", "relmse", "l1", "mape", "ssim", "msssim"]
+#: 'l1_msssim' is OIDN's training loss: 0.16 L1 + 0.84 (1 - MS-SSIM) on the transferred image
+#: (``pipeline.train.loss``); the others are on linear HDR values.
+Loss = Literal["mse", "relmse", "l1", "mape", "ssim", "msssim", "l1_msssim"]
 #: Odd kernel sizes (an enum, so a form and the server-side JSON Schema refuse an even one).
 KernelSize = Literal[3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33, 35, 37, 39, 41]
 #: Network inputs (``schemas.features.FEATURE_SETS``): 'full', every pipeline buffer with its
@@ -115,6 +118,8 @@ KernelSize = Literal[3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33,
 FeatureSet = Literal[tuple(FEATURE_SETS)]
 #: Colour encodings of the network input (``schemas.features.COLOR_FEATURES``).
 ColorFeatures = Literal[tuple(COLOR_FEATURES)]
+#: OIDN's networks (``schemas.oidn.OIDN_NETWORKS``), the second model family beside KPCN.
+OidnNetworkName = Literal[tuple(OIDN_NETWORKS)]
 
 
 class _Architecture:
@@ -136,7 +141,11 @@ class TrainingConfig(StrictModel):
     batch_size: int = Field(16, ge=1, le=4096)
     init_from: str | None = Field(None, description="checkpoint to fine-tune (e.g. models/library-full.pt): its "
                                                     "weights and statistics are the start, its architecture the "
-                                                    "network's; relative to the config file")
+                                                    "network's; relative to the config file; or oidn:NETWORK "
+                                                    "(e.g. oidn:rt_hdr_alb_nrm): OIDN's network with its shipped "
+                                                    "weights")
+    oidn_network: Annotated[OidnNetworkName | None, ARCH] = Field(
+        None, description="OIDN's U-Net and input set (set by init_from: oidn:NETWORK); None: the KPCN family")
     feature_set: Annotated[FeatureSet, ARCH] = Field(
         "full", description="inputs: every buffer with variances ('full'), or colour + albedo + normal "
                             "('albedo_normal')")
@@ -188,7 +197,17 @@ class TrainingConfig(StrictModel):
             raise ValueError(f"the bottleneck block halves channels; channels must be even (got {self.channels})")
         if (self.finetune_loss is None) != (self.finetune_steps == 0):
             raise ValueError("set finetune_loss and finetune_steps > 0 together (or neither)")
+        named = oidn_network_of(self.init_from)
+        if named is not None and self.oidn_network not in (None, named):
+            raise ValueError(f"init_from {self.init_from} starts OIDN's network {named}, oidn_network says "
+                             f"{self.oidn_network}; remove oidn_network")
         return self
+
+    @field_validator("init_from")
+    @classmethod
+    def _known_network(cls, value: str | None) -> str | None:
+        oidn_network_of(value)
+        return value
 
     @property
     def total_steps(self) -> int:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.io import SpecError, repo_path
+from schemas.oidn import oidn_network_of
 from schemas.run import RunConfig
 
 
@@ -32,7 +33,8 @@ def _methods(cfg: RunConfig, out: Findings) -> None:
 def _inputs(cfg: RunConfig) -> list[tuple[str, str]]:
     """(field, path) of every input file the config names besides its dataset spaces."""
     ev, init = cfg.evaluation, cfg.training.init_from
-    return ([("training.init_from", init)] if init is not None else []) + \
+    starts = init is not None and oidn_network_of(init) is None  # oidn:NETWORK names no file
+    return ([("training.init_from", init)] if starts else []) + \
         [(f"evaluation.models.{n}.path", spec.path) for n, spec in enumerate(ev.models)] + \
         [(f"evaluation.held_out_spaces.{n}", path) for n, path in enumerate(ev.held_out_spaces or [])]
 

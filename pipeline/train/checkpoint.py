@@ -22,11 +22,10 @@ from pipeline.core.atomic import atomic_path
 from pipeline.store.item import FEATURE_CHANNELS
 from pipeline.train.device import resolve_device
 from pipeline.train.digest import content_digest
-from pipeline.train.model import DenoisingNet
+from pipeline.train.family import Model, build_model, model_layout
 from pipeline.train.preprocess import INPUT_BUFFERS, sanitize, to_tensors
 from pipeline.train.shipped import read_card
 from pipeline.train.tiling import tiled
-from schemas.features import feature_layout
 from schemas.run import TrainingConfig
 
 #: 4: carries its ``digest``; 3: zero-padded convs, no digest (read, with a warning: its content
@@ -40,13 +39,13 @@ TILE = 512
 log = logging.getLogger(__name__)
 
 
-def save_checkpoint(path: str, model: DenoisingNet, cfg: TrainingConfig, steps: int, extra: dict | None = None,
+def save_checkpoint(path: str, model: Model, cfg: TrainingConfig, steps: int, extra: dict | None = None,
                     training: dict | None = None) -> None:
     """Write atomically (``pipeline.core.atomic``); ``training`` makes it resumable (see the module doc)."""
     payload = {
         "version": CHECKPOINT_VERSION,
         "config": cfg.model_dump(),
-        "features": feature_layout(cfg.color_features, cfg.feature_set),
+        "features": model_layout(cfg),
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "steps": steps,
         "extra": extra or {},
@@ -95,9 +94,9 @@ def _checked(path: str) -> dict:
     except ValidationError as exc:
         raise CheckpointError(f"{path}: its training config is invalid ({exc.errors()[0]['loc']}: "
                               f"{exc.errors()[0]['msg']})") from None
-    if ckpt["features"] != feature_layout(cfg.color_features, cfg.feature_set):
+    if ckpt["features"] != model_layout(cfg):
         raise CheckpointError(f"{path}: trained on features {ckpt['features']}, this code computes "
-                              f"{feature_layout(cfg.color_features, cfg.feature_set)}")
+                              f"{model_layout(cfg)}")
     tensors = ckpt["state_dict"]
     if not all(isinstance(v, torch.Tensor) for v in tensors.values()):
         raise CheckpointError(f"{path}: state_dict holds values that are not tensors")
@@ -149,7 +148,7 @@ def check_buffers(buffers: Mapping[str, np.ndarray], names: tuple[str, ...] = IN
 class Denoiser:
     """A trained network with its pre-processing statistics, ready for full images."""
 
-    def __init__(self, model: DenoisingNet, cfg: TrainingConfig, steps: int, device: torch.device,
+    def __init__(self, model: Model, cfg: TrainingConfig, steps: int, device: torch.device,
                  extra: dict | None = None):
         self.model = model.to(device).eval()
         self.cfg = cfg
@@ -168,7 +167,7 @@ class Denoiser:
         if bad:
             log.warning("denoise: replaced %d non-finite input values by 0", bad)
         with torch.inference_mode():
-            out = tiled(self.model, to_tensors(clean, names), tile, self.model.radius,
+            out = tiled(self.model, self.model.whole_image(to_tensors(clean, names)), tile, self.model.radius,
                         self.model.alignment, self.device)
         return out[0].permute(1, 2, 0).numpy().astype(np.float32, copy=False)
 
@@ -186,7 +185,7 @@ def load_denoiser(path: str, device: str = "cpu") -> Denoiser:
     ValueError names whatever makes the checkpoint unusable."""
     ckpt = read_checkpoint(path)
     cfg = TrainingConfig.model_validate(ckpt["config"])
-    model = DenoisingNet(cfg)
+    model = build_model(cfg)
     try:
         model.load_state_dict(ckpt["state_dict"])
     except Exception as exc:  # noqa: BLE001 - keys, shapes or dtypes that do not fit

@@ -15,8 +15,8 @@ import torch
 from torch import nn
 
 from pipeline.store.item import FEATURE_CHANNELS
+from pipeline.train.family import build_model
 from pipeline.train.kernels import KernelFilter
-from pipeline.train.model import DenoisingNet
 from schemas.run import TrainingConfig
 
 
@@ -29,7 +29,7 @@ class Cost:
 def model_cost(cfg: TrainingConfig, side: int = 128) -> Cost:
     """Parameters and FLOPs per megapixel of ``cfg``'s network, measured on a side x side image
     (rounded up to the network's alignment)."""
-    net = DenoisingNet(cfg)
+    net = build_model(cfg)
     side = -(-side // net.alignment) * net.alignment
     flops = 0.0
     params: dict[int, int] = {}

@@ -3,7 +3,8 @@ until ``total_steps`` or ``time_budget_s`` (or early stopping), resumable.
 
 Writes into OUT_DIR: ``last.pt`` (resumable checkpoint, every ``checkpoint_every`` steps and at
 the end), ``best.pt`` (the best validation relMSE so far; only with validation items, checked
-every ``validate_every`` steps and at the end), ``model.pt`` (the run's result, written at the
+every ``validate_every`` steps, at the end and, fine-tuning, at step 0: a fine-tuned model is never
+worse on validation than the model it started from), ``model.pt`` (the run's result, written at the
 end: the best validated model, else the last) and the loss curves (``curves``). When OUT_DIR
 already holds a ``last.pt`` of the same configuration (up to ``time_budget_s`` and ``device``)
 and patch store, the run continues from it: seeded CPU runs then follow exactly the loss curve
@@ -24,9 +25,10 @@ from pipeline.patches.loader import batch_loader
 from pipeline.train.checkpoint import Denoiser, read_checkpoint, save_checkpoint
 from pipeline.train.curves import write_curves
 from pipeline.train.device import resolve_device
-from pipeline.train.loss import LOSSES
+from pipeline.train.family import Model, build_model, model_buffers
+from pipeline.train.loss import training_loss
 from pipeline.train.model import DenoisingNet
-from pipeline.train.preprocess import input_buffers, sanitize, to_tensors
+from pipeline.train.preprocess import sanitize, to_tensors
 from pipeline.train.schedule import phase_at
 from pipeline.train.state import RunState, restore, training_payload
 from pipeline.train.validate import Validation, validate, validation_items
@@ -81,7 +83,7 @@ def _resumable(path: str, cfg: TrainingConfig, data: dict) -> dict | None:
 class _Run:
     """One training session: the model, its optimiser, and where it writes."""
 
-    def __init__(self, cfg: TrainingConfig, out_dir: str, model: DenoisingNet):
+    def __init__(self, cfg: TrainingConfig, out_dir: str, model: Model):
         self.cfg, self.model, self.state = cfg, model, RunState()
         self.device = torch.device("cpu")
         self.optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
@@ -114,10 +116,10 @@ def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, Pa
     cfg = start.cfg
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
-    chunks = PatchChunks(patch_store, (*input_buffers(cfg.feature_set), "reference"))
+    chunks = PatchChunks(patch_store, (*model_buffers(cfg), "reference"))
     data = _data_signature(chunks)
     torch.manual_seed(cfg.seed)
-    model = DenoisingNet(cfg).to(device)
+    model = build_model(cfg).to(device)
     run = _Run(cfg, out_dir, model)
     run.device = device
     ckpt = _resumable(run.last, cfg, data)
@@ -128,7 +130,7 @@ def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, Pa
     else:
         if start.state_dict is not None:
             model.load_state_dict(start.state_dict)
-        else:
+        elif isinstance(model, DenoisingNet):  # OIDN's network has no normalisers
             fit_normalizers(model, chunks, cfg.normalization, device)
         run.state = RunState(data=data)
     return run, chunks, start, data
@@ -141,7 +143,7 @@ def _step(run: _Run, arrays: dict, names: tuple[str, ...], loss_name: str, lr: f
     batch = to_tensors(arrays, names, run.device)
     with autocast:
         out = run.model(batch)
-    loss = LOSSES[loss_name](out.float(), batch["reference"])
+    loss = training_loss(loss_name, out.float(), batch)
     run.optimizer.zero_grad(set_to_none=True)
     loss.backward()
     run.optimizer.step()
@@ -177,6 +179,8 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
                            workers=cfg.loader_workers)
     autocast = torch.autocast("cuda", dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.mixed_precision)
     first_step, elapsed_before = state.step, state.elapsed_s
+    if denoiser is not None and start.source and not state.validations:  # step 0: the start's own score
+        run.validate(denoiser, items)
     run.model.train()
     train_start = monotonic()
 
@@ -187,7 +191,8 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
                 "device": str(device), "patches": chunks.count, "nonfinite_replaced": state.nonfinite,
                 "final_loss": float(np.mean(state.losses[-20:])) if state.losses else None,
                 "phases": state.phases, "best": state.best, "steps_planned": cfg.total_steps,
-                "stopped_by": state.stopped, "data": data, **({"init_from": start.source} if start.source else {})}
+                "stopped_by": state.stopped, "data": data, "data_source": chunks.attrs.get("source"),
+                **({"init_from": start.source} if start.source else {}), **({"oidn": start.oidn} if start.oidn else {})}
 
     while not state.stopped:  # a run killed after it stopped only needs finishing
         state.elapsed_s = elapsed_before + monotonic() - session_start

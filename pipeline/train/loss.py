@@ -1,13 +1,18 @@
 """Training losses on linear HDR (N, 3, H, W) tensors, ``x`` the prediction, ``y`` the reference
 (Vogels 2016, table 4.1, §4.4.2): per-pixel MSE, L1, relative MSE (MrSE) and MAPE, averaged over pixels
-and channels; structured 1 - SSIM and 1 - MS-SSIM (``ssim``)."""
+and channels; structured 1 - SSIM and 1 - MS-SSIM (``ssim``). ``l1_msssim`` is OIDN's loss (its
+training/loss.py, after Zhao et al. 2017): 0.16 L1 + 0.84 (1 - MS-SSIM) on the transferred images
+(both scaled by the noisy colour's autoexposure, then OIDN's PU transfer curve, ``pipeline.oidn.transfer``);
+``training_loss`` picks either kind by name."""
 from __future__ import annotations
 
 from collections.abc import Callable
 
 import torch
 
-from pipeline.train.ssim import ms_ssim, ssim
+from pipeline.oidn.transfer import PU, autoexposure
+from pipeline.oidn.transfer import forward as transfer
+from pipeline.train.ssim import ms_ssim, ms_ssim_mapped, ssim
 
 EPS = 1e-2
 LossFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
@@ -35,3 +40,26 @@ LOSSES: dict[str, LossFn] = {
     "mse": mse, "l1": l1, "relmse": relmse, "mape": mape,
     "ssim": lambda x, y: 1 - ssim(x, y), "msssim": lambda x, y: 1 - ms_ssim(x, y),
 }
+
+#: OIDN's weights of its L1 and MS-SSIM terms.
+L1_WEIGHT, MSSSIM_WEIGHT = 0.16, 0.84
+
+
+def l1_msssim(x: torch.Tensor, y: torch.Tensor, color: torch.Tensor) -> torch.Tensor:
+    """OIDN's loss of prediction ``x`` against reference ``y`` (N, 3, H, W) linear HDR, both
+    transferred as OIDN transfers its input ``color`` (N, 3, H, W): x autoexposure, PU curve."""
+    exposure = autoexposure(color)
+    xt, yt = transfer(x, PU, exposure), transfer(y, PU, exposure)
+    return L1_WEIGHT * l1(xt, yt) + MSSSIM_WEIGHT * (1 - ms_ssim_mapped(xt, yt))
+
+
+#: Losses that also read the noisy colour: name -> fn(x, y, color).
+TRANSFERRED_LOSSES = {"l1_msssim": l1_msssim}
+
+
+def training_loss(name: str, x: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Loss ``name`` (``LOSSES`` or ``TRANSFERRED_LOSSES``) of prediction ``x`` against
+    ``batch['reference']`` (the noisy ``batch['color']`` for a transferred loss)."""
+    if name in TRANSFERRED_LOSSES:
+        return TRANSFERRED_LOSSES[name](x, batch["reference"], batch["color"])
+    return LOSSES[name](x, batch["reference"])

@@ -76,6 +76,10 @@ class DenoisingNet(nn.Module):
             levels.append({k: downsample(v, variance=k.endswith("_var")) for k, v in levels[-1].items()})
         return levels
 
+    def whole_image(self, buffers: Buffers) -> dict[str, torch.Tensor]:
+        """Inputs computed once on the whole image before tiling: none (``pipeline.train.family``)."""
+        return dict(buffers)
+
     def scale_features(self, buffers: Buffers) -> list[torch.Tensor]:
         """Unnormalised features of every scale (finest first), for fitting the normalisers."""
         return [net.features(b) for net, b in zip(self.nets, self.pyramid(buffers))]

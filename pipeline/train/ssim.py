@@ -5,7 +5,8 @@ Both compare ``tonemap``ped images (the evaluation's clip(x, 0, 1)^(1/2.2), floo
 K1 = 0.01, K2 = 0.03 and data range 1. ``ssim`` averages over the pixels whose window lies inside
 the image, which equals ``pipeline.score.metrics.ssim`` (needs H, W >= 11). ``ms_ssim``
 (Wang et al. 2003) pads by reflection so any size works, and combines ``MS_WEIGHTS`` scales
-(the KPCN thesis, Vogels 2016, uses 3), halving the resolution by 2x2 averaging between them.
+(the KPCN thesis, Vogels 2016, uses 3), halving the resolution by 2x2 averaging between them;
+``ms_ssim_mapped`` is the same on images already in [0, 1] (no tone map).
 """
 from __future__ import annotations
 
@@ -54,7 +55,12 @@ def ssim(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 def ms_ssim(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """Multi-scale SSIM over ``len(MS_WEIGHTS)`` scales: prod_j mean(cs_j)^w_j x mean(l_M)^w_M,
     per image and channel (terms floored at ``MS_FLOOR``: a finite gradient), averaged."""
-    x, y = tonemap(x), tonemap(y)
+    return ms_ssim_mapped(tonemap(x), tonemap(y))
+
+
+def ms_ssim_mapped(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """``ms_ssim`` of images already mapped to about [0, 1] (data range 1), e.g. OIDN's
+    transferred images."""
     value = torch.ones(x.shape[:2], dtype=x.dtype, device=x.device)
     for j, weight in enumerate(MS_WEIGHTS):
         luminance, cs = _terms(x, y, pad=True)
