@@ -18,11 +18,10 @@ patches:
   size: 32
   per_item: 24
   seed: 0
-training:                 # fine-tune the shipped library model on this scene (its network, a lower rate)
-  init_from: ../models/library-full.pt
-  steps: 400
+training:                 # fine-tune OIDN's own colour + albedo + normal network (its shipped weights) on this
+  init_from: oidn:rt_hdr_alb_nrm   # scene: Adam at 5e-5 and OIDN's loss (L1 + MS-SSIM) by default; step 0 is
+  steps: 400                       # validated, so the model is never worse on validation than stock OIDN
   batch_size: 8
-  learning_rate: 0.0002
   validate_every: 100
   device: auto
   seed: 0

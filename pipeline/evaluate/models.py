@@ -12,10 +12,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from pipeline.evaluate.names import RUN_MODEL_NAME
 from pipeline.score.method import Buffers, KernelSplit
-from pipeline.train.checkpoint import Denoiser
+from pipeline.train.checkpoint import Denoiser, read_checkpoint
 from pipeline.train.kernels import KernelFilter
 
+#: Method name of the run's own model when it is OIDN's network fine-tuned.
+OIDN_TUNED_NAME = "oidn-tuned"
 #: Tolerances of the check that the hooked kernel application is the model's output.
 RTOL, ATOL = 1e-4, 1e-5
 
@@ -50,6 +53,12 @@ def kernel_split(denoiser: Denoiser, buffers: Buffers, reference: np.ndarray) ->
     with torch.no_grad():
         filtered_ref = layer(ref, kernels)
     return KernelSplit(output=out, filtered_reference=_hwc(filtered_ref, h, w))
+
+
+def run_model_name(path: str) -> str:
+    """The method name of the run's own model (when ``evaluation.models`` is empty): 'kpcn', or
+    ``OIDN_TUNED_NAME`` for a fine-tuned OIDN network."""
+    return OIDN_TUNED_NAME if read_checkpoint(path)["config"].get("oidn_network") else RUN_MODEL_NAME
 
 
 def device_name(device: torch.device) -> str:

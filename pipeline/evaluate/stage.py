@@ -12,7 +12,7 @@ from pipeline.evaluate.heldout import store_dataset
 from pipeline.evaluate.heldout_spaces import seen_scenes
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
-from pipeline.evaluate.names import RUN_MODEL_NAME
+from pipeline.evaluate.models import run_model_name
 from pipeline.evaluate.run import evaluate
 from pipeline.evaluate.selection import select_smallest
 from pipeline.evaluate.stability import stability_matrix
@@ -102,7 +102,7 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
     store = DatasetStore(store_path)
     test, own, extra = _reported(store, held_out_store)
     held = own + extra
-    specs = cfg.models or ([ModelSpec(name=RUN_MODEL_NAME, path=model_path)] if model_path else [])
+    specs = cfg.models or ([ModelSpec(name=run_model_name(model_path), path=model_path)] if model_path else [])
     entries = select(available(specs, cfg.device, cfg.threads or 0), cfg.methods)
     methods = [e.method for e in entries]
     identical = IdenticalOutputs([m.name for m in methods])

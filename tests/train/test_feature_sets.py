@@ -61,10 +61,14 @@ def test_architecture_fields_are_the_ones_that_change_the_network():
     other = {"feature_set": "albedo_normal", "color_features": "decomposed", "normalization": "zca",
              "backbone": "unet", "block": "bottleneck", "residual": False, "blocks": 3, "repeats": 2, "channels": 16,
              "reconstruction": "direct", "kernel_size": 7, "kernel_norm": "l2", "factorize": True,
-             "albedo_kernel_size": 3, "scales": 2, "multiscale": "parallel"}
+             "albedo_kernel_size": 3, "scales": 2, "multiscale": "parallel", "oidn_network": "rt_hdr"}
     assert set(ARCHITECTURE_FIELDS) == set(other)
     assert "steps" not in ARCHITECTURE_FIELDS and "learning_rate" not in ARCHITECTURE_FIELDS
     shapes = {k: tuple(v.shape) for k, v in DenoisingNet(base).state_dict().items()}
     for name in ("feature_set", "color_features", "blocks", "channels", "kernel_size", "scales", "factorize"):
         net = DenoisingNet(base.model_copy(update={name: other[name]}))
         assert {k: tuple(v.shape) for k, v in net.state_dict().items()} != shapes, name
+    from pipeline.train.family import build_model
+
+    oidn = build_model(base.model_copy(update={"oidn_network": other["oidn_network"]}))
+    assert {k: tuple(v.shape) for k, v in oidn.state_dict().items()} != shapes
