@@ -69,7 +69,7 @@ WAVES = (("generate-dataset",), ("render-references", "extract-patches"), ("trai
 
 def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
     """What a schedule or the UI's Quick run starts: no parameters but the registered ones (the
-    shipped quickstart, sizes cut; its training fine-tunes models/library-full.pt)."""
+    shipped quickstart, sizes cut; its training fine-tunes OIDN's rt_hdr_alb_nrm)."""
     from prefect.deployments import run_deployment
 
     from pipeline.train.checkpoint import read_checkpoint
@@ -91,7 +91,7 @@ def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
 @pytest.mark.parametrize("config", ["quickstart.yaml", "library.yaml"])
 def test_the_shipped_configs_train_through_the_service(served, config, tiny_store, tmp_path):
     """`mcdp submit configs/X.yaml -d train`, sizes cut (steps, where outputs go) and nothing the
-    test is about: the quickstart fine-tunes the shipped U-Net, the library trains its own."""
+    test is about: the quickstart fine-tunes OIDN's network, the library trains its own U-Net."""
     from pipeline.patches.extract import extract_store
     from pipeline.store import DatasetStore
     from pipeline.train.checkpoint import read_checkpoint
@@ -104,7 +104,8 @@ def test_the_shipped_configs_train_through_the_service(served, config, tiny_stor
                              "-p", f"patch_store={patches}", "-p", f"store_path={tiny_store}")
     assert res.returncode == 0, res.stderr[-4000:]
     model = read_checkpoint(str(tmp_path / config.removesuffix(".yaml") / "model" / "model.pt"))
-    assert model["steps"] == 3 and model["config"]["backbone"] == "unet"
+    field, value = {"quickstart.yaml": ("oidn_network", "rt_hdr_alb_nrm"), "library.yaml": ("backbone", "unet")}[config]
+    assert model["steps"] == 3 and model["config"][field] == value
 
 
 def test_invalid_spec_is_refused_before_anything_runs(served, tmp_path):

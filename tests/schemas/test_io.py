@@ -89,8 +89,7 @@ def test_input_files_resolve_beside_the_config_and_stay_repository_relative_insi
     assert outside.training.init_from == str(tmp_path / "mine.pt")
     assert outside.evaluation.held_out_spaces == [str(tmp_path / "perturbations" / "kitchen.yaml")]
     quick = load(REPO / "configs" / "quickstart.yaml")
-    assert quick.training.init_from == "models/library-full.pt"
-    assert repo_path(quick.training.init_from) == REPO / "models" / "library-full.pt"
+    assert quick.training.init_from == "oidn:rt_hdr_alb_nrm"  # OIDN's network: a name, not a path
     assert repo_path(outside.training.init_from) == tmp_path / "mine.pt"
     repo = tmp_path.parent  # a repository holding the config's folder
     monkeypatch.setattr("schemas.io.REPO", repo)

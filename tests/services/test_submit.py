@@ -85,5 +85,5 @@ def test_served_parameters_carry_only_what_the_config_sets(config):
         served = config_view(lookup(name).flow()).model_validate(parameters(cfg, [], lookup(name), str(path))["config"])
         assert served.training == cfg.training
         assert served.training.model_fields_set == cfg.training.model_fields_set
-    if cfg.training.init_from is not None:  # the quickstart fine-tunes the shipped model
-        assert warm_start(served.training).cfg.backbone == "unet"
+    if cfg.training.init_from is not None:  # the quickstart fine-tunes OIDN's network
+        assert warm_start(served.training).cfg.oidn_network == "rt_hdr_alb_nrm"
