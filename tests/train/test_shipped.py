@@ -53,12 +53,11 @@ def test_shipped_models_denoise_a_real_render_far_below_its_noise(feature_set, t
     assert denoised < 0.5 * noisy, (feature_set, denoised, noisy)
 
 
-def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
+def test_the_quickstart_settings_fine_tune_the_shipped_model(tiny_store, tmp_path):
     from pipeline.patches.extract import extract_store
     from pipeline.train.loop import train
 
-    quick = load(REPO / "configs" / "quickstart.yaml")
-    assert repo_path(quick.training.init_from) == shipped_model("full")
+    quick = load(REPO / "configs" / "quickstart.yaml")  # its own init_from: tests/train/test_oidn_finetune.py
     patches = str(tmp_path / "patches.zarr")
     extract_store(DatasetStore(tiny_store), quick.patches.model_copy(update={"size": 16, "per_item": 4}), patches)
     cfg = quick.training.model_copy(update={"init_from": str(shipped_model("full")), "steps": 3, "batch_size": 4,
@@ -74,7 +73,10 @@ def test_the_quickstart_fine_tunes_the_shipped_model(tiny_store, tmp_path):
 def test_a_shipped_model_named_by_a_config_is_found_in_any_checkout():
     """A config loaded on a client names the shipped model repository-relative, so the worker
     that runs it (another checkout or image) reads its own copy."""
-    sent = load(REPO / "configs" / "quickstart.yaml").model_dump(mode="json", exclude_unset=True)
-    received = RunConfig.model_validate(sent)
+    cfg = load(REPO / "configs" / "quickstart.yaml")
+    cfg.training = cfg.training.model_copy(update={"init_from": "models/library-full.pt"})
+    received = RunConfig.model_validate(cfg.model_dump(mode="json", exclude_unset=True))
     assert received.training.init_from == "models/library-full.pt"
     assert repo_path(received.training.init_from) == shipped_model("full")
+    sent = load(REPO / "configs" / "quickstart.yaml").model_dump(mode="json", exclude_unset=True)
+    assert RunConfig.model_validate(sent).training.init_from == "oidn:rt_hdr_alb_nrm"  # a name, in any checkout
