@@ -102,10 +102,11 @@ def test_input_files_resolve_beside_the_config_and_stay_repository_relative_insi
 
 
 def test_a_saved_config_outside_the_repository_keeps_finding_the_repository_files_it_names(tmp_path):
-    """What `mcdp serve --config` and a form do: the quickstart, loaded (``models/library-full.pt``
-    repository-relative) and saved elsewhere, loads back naming the same shipped model, while a
-    file that does exist beside the saved config still wins."""
+    """What `mcdp serve --config` and a form do: a shipped config fine-tuning a shipped model
+    (``models/library-full.pt``, repository-relative once loaded) saved elsewhere loads back naming
+    the same shipped model, while a file that does exist beside the saved config still wins."""
     quick = load(REPO / "configs" / "quickstart.yaml")
+    quick.training.init_from = "models/library-full.pt"
     saved = tmp_path / "served.json"
     saved.write_text(quick.model_dump_json(exclude_unset=True))
     again = load(saved)
