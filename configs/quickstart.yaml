@@ -27,7 +27,7 @@ training:                 # fine-tune the shipped library model on this scene (i
   device: auto
   seed: 0
 evaluation:
-  timing_repeats: 3
+  timing_repeats: 5
   methods: ["*"]          # noisy, Gaussian, NL-means, NFOR, every OIDN mode, the run's model
   model_sweep:            # "model no more than a scene needs": smallest model within 2% of the best
     enabled: true

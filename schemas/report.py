@@ -21,6 +21,14 @@ Verdict = Literal["ok", "degraded", "non-finite", "not applicable", "crashed"]
 VERDICTS: tuple[str, ...] = ("ok", "degraded", "non-finite", "not applicable", "crashed")
 #: The verdicts that are failures of the method (``not applicable`` is a limit of its input).
 FAILURES: tuple[str, ...] = ("degraded", "non-finite", "crashed")
+#: A paired comparison's call (``PairedComparison.call``): ``win``/``loss`` only where the bootstrap
+#: interval of the difference excludes zero; ``at floor``: the cell's reference is too noisy to judge.
+Call = Literal["win", "loss", "tie", "at floor", "reference"]
+#: A cell is "at floor" when its mean reference floor exceeds this fraction of the best method's
+#: floor-corrected relMSE.
+FLOOR_FRACTION = 0.1
+#: A stress case's relMSE above this multiple of the method's own on normal items is ``degraded``.
+NORMAL_FACTOR = 2.0
 
 
 class MetricSettings(StrictModel):
@@ -35,18 +43,29 @@ class MetricSettings(StrictModel):
 
 class TimingSettings(StrictModel):
     """Where ``seconds_per_mpx`` comes from: every method on one input of ``width`` x ``height``
-    pixels (``source``: which item, and how it was enlarged), median of up to ``repeats`` runs
-    within ``budget_s`` (at least one), after every method already ran on the evaluation inputs;
-    ``threads``: torch and OIDN CPU threads (None: torch's default); ``host``: the machine."""
+    pixels (``source``: which item, and how it was enlarged), the same way for all: ``warmup``
+    untimed runs, then the median (and interquartile range) of ``repeats`` timed runs, after
+    every method already ran on the evaluation inputs; ``threads``: torch and OIDN CPU threads
+    (None: torch's default), the same for every method; ``host``: the machine."""
 
     width: int = Field(ge=1)
     height: int = Field(ge=1)
     spp: int = Field(ge=1)
     source: str
     repeats: int = Field(ge=1)
-    budget_s: float = Field(ge=0.0)
+    warmup: int = Field(1, ge=0)
     threads: int | None = None
     host: str = ""
+
+
+class MethodTiming(StrictModel):
+    """One method's timing in seconds per megapixel: ``median``, first and third quartiles
+    ``q1``/``q3`` of ``runs`` timed runs (all 0 for an untimed method, the noisy input)."""
+
+    median: float = Field(ge=0.0)
+    q1: float = Field(ge=0.0)
+    q3: float = Field(ge=0.0)
+    runs: int = Field(ge=0)
 
 
 class TrainingSummary(StrictModel):
@@ -108,16 +127,37 @@ class ItemInfo(StrictModel):
     floor_source: str
 
 
+class PairedComparison(StrictModel):
+    """A method against ``reference`` (the best stock OIDN mode of the cell) on the same items
+    and tiles: ``diff`` = mean relMSE difference (method - reference; negative: the method is
+    better), ``ratio`` = ratio of the mean relMSEs, each with a bootstrap 95% interval (items
+    resampled, then tiles within them; seeded). ``call``: ``win``/``loss`` only where the
+    difference's interval excludes zero, else ``tie``; ``at floor`` where the cell is at the
+    reference floor (neither win nor loss); ``reference`` for the reference itself."""
+
+    reference: str
+    diff: float
+    diff_ci95: tuple[float, float]
+    ratio: float
+    ratio_ci95: tuple[float, float]
+    call: Call
+
+
 class ResultRow(StrictModel):
     """One method on one scene (or ``ALL_SCENES``: every test scene's items pooled) at one total
     spp, averaged over ``n_items`` items. ``relmse_min``/``relmse_max``: over those items;
     ``relmse_ci90``: bootstrap 90% interval of the mean relMSE (percentile method, None for one
-    item). ``noise_floor``: mean reference noise floor of the items; ``within_noise``: this row's
-    relMSE is within ``noise_floor`` of the best row of its (scene, spp), so the difference is not
-    significant. ``seconds_per_mpx``: the method's timing (``TimingSettings``; 0 for the noisy
-    input). ``nonfinite_values`` counts NaN/inf output values (pixels x channels, summed over
-    items) and ``nonfinite_items`` the items with any; their metrics are computed with the
-    non-finite values replaced by 0, so such a row is flagged, never silently clean.
+    item). ``noise_floor``: mean reference noise floor of the items; ``relmse_corrected``: the
+    mean floor-corrected relMSE (each pixel's reference error, estimated from independent halves,
+    taken out: ``pipeline.score.floor``); ``at_floor``: ``noise_floor`` is above
+    ``FLOOR_FRACTION`` of the best corrected relMSE of the (scene, spp), so no call is made in it.
+    ``worse_than_noisy``: the relMSE is above the noisy input's in the same cell (a failure,
+    flagged everywhere). ``paired``: against the cell's best stock OIDN mode (None without one).
+    ``seconds_per_mpx``: the method's median timing, ``seconds_iqr`` its quartiles
+    (``TimingSettings``; 0 for the noisy input). ``nonfinite_values`` counts NaN/inf output
+    values (pixels x channels, summed over items) and ``nonfinite_items`` the items with any;
+    their metrics are computed with the non-finite values replaced by 0, so such a row is
+    flagged, never silently clean.
     ``bias_relmse`` and ``variance_relmse`` split a kernel-predicting model's error: its kernels
     applied to the reference give the bias (kernels * reference - reference), the rest is
     variance (output - kernels * reference); None for other methods."""
@@ -131,13 +171,17 @@ class ResultRow(StrictModel):
     relmse_max: float
     relmse_ci90: tuple[float, float] | None = None
     noise_floor: float = Field(0.0, ge=0.0)
-    within_noise: bool = False
+    relmse_corrected: float | None = None
+    at_floor: bool = False
+    worse_than_noisy: bool = False
+    paired: PairedComparison | None = None
     mse: float
     mape: float
     ssim: float
     psnr: float
     flip: float
     seconds_per_mpx: float
+    seconds_iqr: tuple[float, float] | None = None
     n_items: int = Field(1, ge=1)
     nonfinite_values: int = Field(0, ge=0)
     nonfinite_items: int = Field(0, ge=0)
@@ -147,7 +191,8 @@ class ResultRow(StrictModel):
 
 class ItemResultRow(StrictModel):
     """One method on one item at one total spp (the numbers ``ResultRow`` averages; fields as
-    there)."""
+    there). ``tiles``: relMSE per tile of a fixed grid over the item (the paired comparison's
+    units; in memory only, not written)."""
 
     method: str
     item: int
@@ -155,12 +200,14 @@ class ItemResultRow(StrictModel):
     held_out: bool = False
     spp: int = Field(ge=1)
     relmse: float
+    relmse_corrected: float | None = None
     mse: float
     mape: float
     ssim: float
     psnr: float
     flip: float
     nonfinite: int = Field(0, ge=0)
+    tiles: list[float] | None = Field(None, exclude=True)
     bias_relmse: float | None = None
     variance_relmse: float | None = None
 
@@ -175,10 +222,11 @@ class StressCaseInfo(StrictModel):
 
 class StabilityRow(StrictModel):
     """One method on one stress case. ``verdict``: ``ok``; ``degraded`` (relMSE above the noisy
-    input's on the case, ``input_relmse``, or a black/constant output where the reference is
-    not); ``non-finite`` (NaN/inf in the output; ``relmse`` is computed with them replaced by 0);
-    ``not applicable`` (the method cannot take this input; not run); ``crashed`` (it raised, or
-    returned a wrong shape). ``detail``: why, in one line (the error of a crash)."""
+    input's on the case, ``input_relmse``; or above ``NORMAL_FACTOR`` x the method's own mean
+    relMSE on normal items at the case's spp, ``normal_relmse``; or a black/constant output where
+    the reference is not); ``non-finite`` (NaN/inf in the output; ``relmse`` is computed with them
+    replaced by 0); ``not applicable`` (the method cannot take this input; not run); ``crashed``
+    (it raised, or returned a wrong shape). ``detail``: why, in one line (the error of a crash)."""
 
     method: str
     case: str
@@ -186,6 +234,7 @@ class StabilityRow(StrictModel):
     detail: str | None = None
     relmse: float | None = None
     input_relmse: float | None = None
+    normal_relmse: float | None = None
     nonfinite: int = Field(0, ge=0)
 
     @property
@@ -223,6 +272,7 @@ class EvaluationReport(StrictModel):
     host: str = Field("", description="CPU (and GPU) of the machine the timings come from")
     metrics: MetricSettings | None = None
     timing: TimingSettings | None = None
+    timings: dict[str, MethodTiming] = Field(default_factory=dict, description="method -> its timing")
     methods: list[MethodInfo] = Field(default_factory=list)
     results: list[ResultRow]
     per_item: list[ItemResultRow] = Field(default_factory=list)
@@ -231,6 +281,9 @@ class EvaluationReport(StrictModel):
     selection_tolerance: float | None = Field(None, description="relative tolerance of the model selection")
     model_selection: list[ModelSelectionRow] = Field(default_factory=list)
     notes: list[str] = Field(default_factory=list, description="what a reader must know (fallbacks taken)")
+    failures: list[str] = Field(default_factory=list,
+                                description="every failure, one line each: a method worse than the noisy input "
+                                            "in a cell, a stress case it failed")
 
 
 class NightSummary(StrictModel):

@@ -272,9 +272,8 @@ class EvaluationConfig(StrictModel):
     timing_size: int | None = Field(256, ge=16, le=4096,
                                     description="side in pixels of the input every method is timed on (the first "
                                                 "test item tiled); None: the items' own size")
-    timing_repeats: int = Field(3, ge=1, description="timed runs per method (median), within timing_budget_s")
-    timing_budget_s: float = Field(1.0, ge=0, description="stop timing a method after this many seconds "
-                                                          "(at least one timed run)")
+    timing_repeats: int = Field(5, ge=5, description="timed runs per method after one untimed warm-up (median and "
+                                                     "interquartile range reported; at least 5)")
     methods: list[str] = Field(["*", "!nfor"], min_length=1,
                                description="glob patterns of method names (models included), in order; '!' "
                                            "excludes; default: all but NFOR (seconds per 64x64 image on a CPU)")

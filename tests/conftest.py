@@ -60,7 +60,7 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     cfg.patches.per_item = 8
     # from scratch and small (the quickstart fine-tunes the shipped model: tests/train/test_shipped.py)
     cfg.training = TrainingConfig(kernel_size=5, blocks=2, channels=32, steps=30, batch_size=16, device="auto")
-    cfg.evaluation.timing_repeats = 1
+    cfg.evaluation.timing_repeats = 5
     sweep = cfg.evaluation.model_sweep
     sweep.blocks, sweep.channels, sweep.kernel_sizes, sweep.steps = [1], [4, 8], [3], 10
     return cfg

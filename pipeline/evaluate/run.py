@@ -54,6 +54,6 @@ def evaluate(
                 strips.append(Strip(item.index, scene_of(item), is_held_out, spp, outputs, item.reference))
 
         rows += [ItemResultRow(method=s.method, item=s.item, scene=s.scene, held_out=is_held_out, spp=s.spp,
-                               nonfinite=s.nonfinite, **s.values)
+                               nonfinite=s.nonfinite, tiles=list(s.tiles) if s.tiles else None, **s.values)
                  for s in score(methods, group, trim=trim, flip=flip, spps=spps, observe=observe)]
     return rows, strips

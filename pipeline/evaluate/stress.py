@@ -31,7 +31,8 @@ TEXTURE_LOW = 0.2  # the dark squares of the 1-pixel checker texture (the light 
 class StressCase:
     """A method's input at total ``spp`` and its ``reference`` (H, W, 3): ``item`` (corrupted or
     re-rendered) at ``spp`` through ``method_inputs``, or, where ``item`` is None (the 1-spp case:
-    a single half, so no half buffers for methods that need them), ``buffers`` as they are."""
+    a single half, so no half buffers for methods that need them), ``buffers`` as they are.
+    ``held_out``: made from a held-out item (its methods' normal errors are the held-out items')."""
 
     name: str
     description: str
@@ -39,6 +40,7 @@ class StressCase:
     reference: np.ndarray
     item: Item | None = None
     buffers: Buffers | None = None
+    held_out: bool = False
 
     def inputs(self, method: Method) -> Buffers:
         return method_inputs(method, self.item, self.spp) if self.item is not None else dict(self.buffers)
@@ -146,9 +148,9 @@ def _rung_item(item: Item, spp: int, a: Buffers, b: Buffers, ref: np.ndarray) ->
     return Item(item.index, [spp // 2], halves, ref, dict(item.attrs))
 
 
-def item_case(name: str, description: str, item: Item, spp: int) -> StressCase:
+def item_case(name: str, description: str, item: Item, spp: int, held_out: bool = False) -> StressCase:
     """``item`` as it is at total ``spp``."""
-    return StressCase(name, description, spp, item.reference, item=item)
+    return StressCase(name, description, spp, item.reference, item=item, held_out=held_out)
 
 
 def stress_cases(item: Item, spp: int, seed: int) -> list[StressCase]:

@@ -1,21 +1,25 @@
-"""Timing of methods at a stated image size.
+"""Timing of methods at a stated image size, every method the same way.
 
 On evaluation-sized images (64 x 64) a method's time is mostly fixed overhead, so every method is
 timed once more on one larger input: an item tiled to ``size`` x ``size`` pixels (its buffers and
 half buffers repeated, then cropped). By then every method has run on every evaluation input in
-this process, so first-call costs (imports, thread pools, kernels) are paid; the figure is the
-median of up to ``repeats`` runs, stopping once ``budget_s`` is spent (always one run).
+this process; each method then gets ``WARMUP`` untimed runs on the timing input (first-call
+costs at that size: allocations, kernels) and ``repeats`` timed runs (at least ``MIN_REPEATS``),
+on the same threads (the evaluation's ``threads``): the median and quartiles of those.
 """
 from __future__ import annotations
 
 import math
-import statistics
 import time
 
 import numpy as np
 
 from pipeline.score.method import Buffers, Method
 from pipeline.store.item import Item
+from schemas.report import MethodTiming
+
+#: Untimed runs before the timed ones, and the fewest timed runs a figure may come from.
+WARMUP, MIN_REPEATS = 1, 5
 
 
 def tiled_item(item: Item, size: int) -> Item:
@@ -32,18 +36,21 @@ def tiled_item(item: Item, size: int) -> Item:
     return Item(item.index, list(item.ladder), halves, tile(item.reference), dict(item.attrs))
 
 
-def time_method(method: Method, buffers: Buffers, repeats: int, budget_s: float) -> float:
-    """Median wall time of ``method`` on ``buffers`` in seconds per megapixel, over up to
-    ``repeats`` runs (stopping once ``budget_s`` seconds are spent; at least one); 0.0 for an
-    untimed method (the noisy input), which is not run."""
-    if repeats < 1 or budget_s < 0:
-        raise ValueError(f"need repeats >= 1 and budget_s >= 0, got {repeats}, {budget_s}")
+def time_method(method: Method, buffers: Buffers, repeats: int = MIN_REPEATS) -> MethodTiming:
+    """``method`` on ``buffers``: ``WARMUP`` untimed runs, then ``repeats`` (>= ``MIN_REPEATS``)
+    timed ones; median and quartiles of their wall times in seconds per megapixel. An untimed
+    method (the noisy input) is not run: all zeros."""
+    if repeats < MIN_REPEATS:
+        raise ValueError(f"need repeats >= {MIN_REPEATS} (a median of fewer runs hides the spread), got {repeats}")
     if not method.timed:
-        return 0.0
+        return MethodTiming(median=0.0, q1=0.0, q3=0.0, runs=0)
     h, w = np.shape(buffers["color"])[:2]
-    seconds: list[float] = []
-    while len(seconds) < repeats and (not seconds or sum(seconds) < budget_s):
+    for _ in range(WARMUP):
+        method.fn(buffers)
+    seconds = []
+    for _ in range(repeats):
         t0 = time.perf_counter()
         method.fn(buffers)
         seconds.append(time.perf_counter() - t0)
-    return statistics.median(seconds) / (h * w / 1e6)
+    q1, median, q3 = (float(v) / (h * w / 1e6) for v in np.percentile(seconds, [25, 50, 75]))
+    return MethodTiming(median=median, q1=q1, q3=q3, runs=repeats)

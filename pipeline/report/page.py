@@ -12,11 +12,19 @@ from PIL import Image
 
 from pipeline.core import atomic
 from pipeline.core.tonemap import to_srgb8
-from pipeline.report.charts import error_spp_figure, figure_uri, method_styles, speed_accuracy_figure
+from pipeline.report.charts import (
+    error_spp_figure,
+    figure_uri,
+    method_styles,
+    paired_figure,
+    speed_accuracy_figure,
+)
 from pipeline.report.crops import ERROR_MAP_RANGE, error_map, worst_window
 from pipeline.report.summary import (
+    WORSE_MARK,
     format_best,
     format_cell,
+    format_time,
     headline,
     stability_line,
     summary_rows,
@@ -24,7 +32,15 @@ from pipeline.report.summary import (
 )
 from pipeline.score.method import finite
 from pipeline.score.metrics import relmse
-from schemas.report import ALL_SCENES, VERDICTS, EvaluationReport, MethodInfo, ResultRow, StabilityRow
+from schemas.report import (
+    ALL_SCENES,
+    NORMAL_FACTOR,
+    VERDICTS,
+    EvaluationReport,
+    MethodInfo,
+    ResultRow,
+    StabilityRow,
+)
 from schemas.run import EvaluationConfig
 
 
@@ -50,13 +66,15 @@ VERDICT_COLORS = {"ok": "#d9f2d9", "degraded": "#ffe0b3", "non-finite": "#ffc2c2
                   "crashed": "#ff8080"}
 
 _CSS = """
-body { font-family: sans-serif; margin: 1.5em; }
-table { border-collapse: collapse; margin-bottom: 1.5em; font-size: 0.9em; }
-td, th { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
+body { font-family: sans-serif; margin: 1.5em; max-width: 1360px; }
+table { border-collapse: collapse; margin-bottom: 1.5em; font-size: 0.8em; }
+td, th { border: 1px solid #bbb; padding: 0.15em 0.35em; text-align: right; }
+th { overflow-wrap: anywhere; max-width: 7em; }
 td.t, th.t { text-align: left; }
 td.m { text-align: left; white-space: nowrap; }
 .best { font-weight: bold; }
 .bad { color: #c00; font-weight: bold; }
+.floor { color: #777; font-style: italic; }
 .model { background: #fff3f3; }
 .strip { display: flex; flex-wrap: wrap; gap: 0.5em; margin-bottom: 1em; }
 figure { margin: 0; text-align: center; font-size: 0.8em; }
@@ -95,9 +113,10 @@ def _meta(report: EvaluationReport) -> str:
                     f"HDR-FLIP exposures {start:g} to {stop:g} stops ({count}), {m.flip_ppd:g} ppd")
     timing = ""
     if t is not None:
-        timing = (f"<br>timing: every method on one {t.width} x {t.height} input ({_esc(t.source)}, {t.spp} spp), "
-                  f"median of up to {t.repeats} runs within {t.budget_s:g} s, after every method ran on every "
-                  f"evaluation input; {t.threads or 'default'} CPU threads (torch, OIDN)")
+        timing = (f"<br>timing: every method the same way on one {t.width} x {t.height} input ({_esc(t.source)}, "
+                  f"{t.spp} spp): {t.warmup} untimed warm-up run, then the median and interquartile range of "
+                  f"{t.repeats} runs, after every method ran on every evaluation input; {t.threads or 'default'} "
+                  "CPU threads (torch, OIDN) for every method")
     notes = "".join(f"<br><b>note:</b> {_esc(n)}" for n in report.notes)
     return (f"<p>store: <code>{_esc(report.store)}</code><br>models: {models}<br>"
             f"variant: <code>{_esc(report.variant)}</code><br>host: {_esc(report.host or 'unknown')}"
@@ -120,56 +139,97 @@ def _items(report: EvaluationReport) -> str:
 
 def _headline(report: EvaluationReport) -> str:
     h = headline(report)
-    head = "<tr><th>spp</th>" + "".join(f"<th>{_esc(m)}</th>" for m in h.methods) + "<th class=t>best</th></tr>"
+    head = "<tr><th>spp</th>" + "".join(f"<th>{_esc(m)}" + (f"<br><small>{_esc(h.roles[m])}</small>" if m in h.roles
+                                                             else "") + "</th>" for m in h.methods)
+    head += "<th class=t>best</th></tr>"
     body = []
     for spp in h.spps:
-        cells = "".join(f"<td>{format_cell(h.cells[(m, spp)]) if (m, spp) in h.cells else 'n/a'}</td>"
-                        for m in h.methods)
+        cells = "".join(_cell(h.cells.get((m, spp)), format_cell) for m in h.methods)
         body.append(f"<tr><td>{spp}</td>{cells}<td class=t>{_esc(format_best(h.best[spp]))}</td></tr>")
-    return (f"<p>Test items, {_esc(_scene(h.scene, False))}: mean relMSE (time at the stated size). Best: the lowest "
-            "relMSE, and after '~' every method within the reference noise floor of it (not significantly "
-            f"different).</p><table>{head}{''.join(body)}</table><p>{_esc(stability_line(report))}</p>")
+    times = "".join(_cell(h.cells.get((m, h.spps[0])), format_time) for m in h.methods) if h.spps else ""
+    body.append(f"<tr><td>s/Mpx</td>{times}<td></td></tr>")
+    failures = "".join(f"<li class=bad>{_esc(f)}</li>" for f in report.failures)
+    return (f"<p>Test items, {_esc(_scene(h.scene, False))}: mean relMSE; in brackets the ratio to the cell's best "
+            "stock OIDN mode with its paired bootstrap 95% interval (items, then tiles within them, resampled) and "
+            "the call: win or loss only where the interval of the difference excludes 0, <i>at floor</i> where the "
+            "reference's own error is above 10% of the best method's (neither win nor loss). "
+            f"<span class=bad>{WORSE_MARK}</span>: worse than the noisy input (a failure). Last row: median seconds "
+            f"per megapixel (interquartile range).</p><table>{head}{''.join(body)}</table>"
+            f"<p>{_esc(stability_line(report))}</p>" + (f"<p>Failures:</p><ul>{failures}</ul>" if failures else ""))
+
+
+def _cell(row: ResultRow | None, text) -> str:
+    """A headline cell: ``text(row)``, red where the method is worse than the noisy input."""
+    if row is None:
+        return "<td>n/a</td>"
+    return f"<td{' class=bad' if row.worse_than_noisy else ''}>{_esc(text(row))}</td>"
+
+
+def _paired_cell(r: ResultRow) -> str:
+    p = r.paired
+    if p is None or p.call == "reference":
+        return f"<td>{'reference' if p else 'n/a'}</td>"
+    cls = " class=floor" if p.call == "at floor" else ""
+    return f"<td{cls}>{p.ratio:.3g}x [{p.ratio_ci95[0]:.3g}, {p.ratio_ci95[1]:.3g}] {p.call}</td>"
+
+
+def _flags(r: ResultRow) -> str:
+    flags = [f"{WORSE_MARK} worse than noisy"] if r.worse_than_noisy else []
+    if r.nonfinite_items:
+        flags.append(f"{r.nonfinite_values} values, {r.nonfinite_items} of {r.n_items} items non-finite")
+    return f"<td class='t bad'>{'; '.join(flags)}</td>" if flags else "<td></td>"
 
 
 def _results(rows: list[ResultRow], families: dict[str, str], labels: dict[str, str]) -> str:
-    head = ("<tr><th class=t>method</th><th class=t>scene</th><th>spp</th><th>relMSE</th><th>min</th><th>max</th>"
-            "<th>90% interval</th><th>noise floor</th><th>MSE</th><th>MAPE</th><th>SSIM</th><th>PSNR (dB)</th>"
-            "<th>FLIP</th><th>bias relMSE</th><th>variance relMSE</th><th>s / Mpx</th><th>items</th>"
-            "<th>non-finite</th></tr>")
+    head = ("<tr><th class=t>method</th><th class=t>scene</th><th>spp</th><th>relMSE</th><th>floor-corrected</th>"
+            "<th>min to max</th><th>90% interval</th><th>noise floor</th><th>vs best OIDN (95%)</th><th>MSE</th>"
+            "<th>MAPE</th><th>SSIM</th><th>PSNR (dB)</th><th>FLIP</th><th>bias / variance relMSE</th>"
+            "<th>s / Mpx (IQR)</th><th>items</th><th class=t>flags</th></tr>")
     body = []
     for r in rows:
-        bad = "<td>0</td>"
-        if r.nonfinite_items:
-            bad = f"<td class=bad>{r.nonfinite_values} values, {r.nonfinite_items} of {r.n_items} items</td>"
-        ci = "n/a" if r.relmse_ci90 is None else f"{r.relmse_ci90[0]:.4g} to {r.relmse_ci90[1]:.4g}"
+        ci = "n/a" if r.relmse_ci90 is None else f"{r.relmse_ci90[0]:.3g} to {r.relmse_ci90[1]:.3g}"
         cls = " class=model" if families.get(r.method) == "model" else ""
+        split = "n/a" if r.bias_relmse is None else f"{r.bias_relmse:.3g} / {_num(r.variance_relmse, '.3g')}"
         body.append(
             f"<tr{cls}><td class=m>{_esc(labels.get(r.method, r.method))}</td>"
-            f"<td class=m>{_esc(_scene(r.scene, r.held_out))}</td>"
-            f"<td>{r.spp}</td><td class='{'best' if r.within_noise else ''}'>{r.relmse:.4g}</td>"
-            f"<td>{r.relmse_min:.4g}</td><td>{r.relmse_max:.4g}</td><td>{ci}</td><td>{r.noise_floor:.3g}</td>"
-            f"<td>{r.mse:.4g}</td><td>{r.mape:.4g}</td><td>{r.ssim:.4f}</td><td>{r.psnr:.2f}</td><td>{r.flip:.4f}</td>"
-            f"<td>{_num(r.bias_relmse, '.4g')}</td><td>{_num(r.variance_relmse, '.4g')}</td>"
-            f"<td>{r.seconds_per_mpx:.3g}</td><td>{r.n_items}</td>{bad}</tr>")
-    return ("<p>Bold: relMSE within the reference noise floor of the lowest of its scene and spp (differences "
-            "among the bold ones are not significant). Min, max and the bootstrap 90% interval of the mean are "
-            f"over the row's items.</p><table>{head}{''.join(body)}</table>")
+            f"<td class=m>{_esc(_scene(r.scene, r.held_out))}</td><td>{r.spp}</td>"
+            f"<td{' class=bad' if r.worse_than_noisy else ''}>{r.relmse:.4g}</td>"
+            f"<td>{_num(r.relmse_corrected, '.4g')}</td><td>{r.relmse_min:.3g} to {r.relmse_max:.3g}</td>"
+            f"<td>{ci}</td><td{' class=floor' if r.at_floor else ''}>{r.noise_floor:.3g}"
+            f"{' at floor' if r.at_floor else ''}</td>{_paired_cell(r)}"
+            f"<td>{r.mse:.3g}</td><td>{r.mape:.3g}</td><td>{r.ssim:.4f}</td><td>{r.psnr:.2f}</td><td>{r.flip:.4f}</td>"
+            f"<td>{split}</td><td>{_esc(format_time(r))}</td><td>{r.n_items}</td>{_flags(r)}</tr>")
+    return ("<p>Floor-corrected: each pixel's reference error (estimated from independent halves) taken out. "
+            "<i>At floor</i>: the cell's noise floor is above 10% of its best floor-corrected relMSE; no call is made "
+            "there. Vs best OIDN: ratio of mean relMSEs to the cell's best stock OIDN mode, paired bootstrap 95% "
+            "interval, call. Min, max and the bootstrap 90% interval of the mean are over the row's items. "
+            f"<span class=bad>{WORSE_MARK}</span>: worse than the noisy input.</p>"
+            f"<table>{head}{''.join(body)}</table>")
 
 
 def _per_item(report: EvaluationReport) -> str:
-    """relMSE of every method on every item and spp, one row per (item, spp)."""
+    """relMSE of every method on every item and spp, one row per (item, spp); a value above the
+    noisy input's on that item is marked."""
     methods = list(dict.fromkeys(r.method for r in report.per_item))
+    inputs = {m.name for m in report.methods if m.family == "input"}
     floors = {(i.held_out, i.scene, i.index): i.noise_floor for i in report.items}
     cell = {(r.held_out, r.scene, r.item, r.spp, r.method): r.relmse for r in report.per_item}
     keys = list(dict.fromkeys((r.held_out, r.item, r.scene, r.spp) for r in report.per_item))
+
+    def td(key: tuple, method: str) -> str:
+        value = cell[(*key, method)]
+        base = [cell.get((*key, m)) for m in inputs if m != method]
+        worse = any(b is not None and value > b * (1 + 1e-6) for b in base)
+        return f"<td class=bad>{value:.4g} {WORSE_MARK}</td>" if worse else f"<td>{value:.4g}</td>"
+
     head = ("<tr><th>item</th><th class=t>scene</th><th>spp</th><th>noise floor</th>"
             + "".join(f"<th>{_esc(m)}</th>" for m in methods) + "</tr>")
     body = "".join(
         f"<tr><td>{item}</td><td class=t>{_esc(_scene(scene, held))}</td><td>{spp}</td>"
         f"<td>{floors[(held, scene, item)]:.3g}</td>"
-        + "".join(f"<td>{cell[(held, scene, item, spp, m)]:.4g}</td>" for m in methods) + "</tr>"
+        + "".join(td((held, scene, item, spp), m) for m in methods) + "</tr>"
         for held, item, scene, spp in keys)
-    return f"<p>relMSE per item.</p><table>{head}{body}</table>"
+    return f"<p>relMSE per item; {WORSE_MARK}: worse than the noisy input on that item.</p><table>{head}{body}</table>"
 
 
 def _figure(images: list[np.ndarray], caption: str) -> str:
@@ -221,8 +281,9 @@ def _stability(report: EvaluationReport) -> str:
     notes = "".join(f"<li><b>{_esc(c.name)}</b> ({c.spp} spp): {_esc(c.description)}</li>" for c in report.stress_cases)
     legend = " ".join(f"<span style='background:{VERDICT_COLORS[v]};padding:0 .4em'>{v}</span>" for v in VERDICTS)
     return (f"<p>{_esc(stability_line(report))}</p><p>Verdicts: {legend}. Degraded: relMSE above the noisy input's "
-            "on that case, or a black/constant output where the reference is not. The noisy row is the input "
-            f"itself.</p><table>{head}{body}</table><table>{summary_head}{summary}</table><ul>{notes}</ul>")
+            f"on that case, or above {NORMAL_FACTOR:g}x the method's own relMSE on normal items at that spp, or a "
+            "black/constant output where the reference is not. The noisy row is the input itself.</p>"
+            f"<table>{head}{body}</table><table>{summary_head}{summary}</table><ul>{notes}</ul>")
 
 
 def _selection(report: EvaluationReport) -> str:
@@ -266,6 +327,9 @@ def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = 
                     f"alt='accuracy against speed at {s} spp'>" for s in spps)
     plot = (f"<img class=chart src='{figure_uri(error_spp_figure(report.results, styles))}' alt='relMSE against spp'>"
             if report.results else "")
+    if any(r.paired is not None for r in report.results):
+        plot += (f"<h3>The best methods, zoomed: relMSE over the best stock OIDN mode</h3><img class=chart "
+                 f"src='{figure_uri(paired_figure(report.results, styles))}' alt='relMSE over the best OIDN mode'>")
     families = {m.name: m.family for m in report.methods}
     labels = {m.name: m.label for m in report.methods}
     return (

@@ -1,15 +1,21 @@
-"""The headline of a report: per spp, relMSE and time of the key methods on the test items, the
-methods tied for best within the reference noise, stability verdicts and the chosen model sizes,
-as data and as markdown (for a Prefect artifact)."""
+"""The headline of a report: per spp, relMSE of the key methods on the test items (noisy, NFOR,
+the best-accuracy and the fastest stock OIDN modes, the models) with their paired calls against
+the best OIDN mode, their timings, the best method, every failure, stability verdicts and the
+chosen model sizes, as data and as markdown (for a Prefect artifact)."""
 from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
 
+import numpy as np
+
+from pipeline.score.compare import error
 from schemas.report import ALL_SCENES, FAILURES, VERDICTS, EvaluationReport, ResultRow, StabilityRow
 
-#: Non-model methods in the headline, where the report has them (models are always shown).
-HEADLINE_METHODS = ("noisy", "nfor", "oidn-high-clean")
+#: Non-OIDN, non-model methods in the headline, where the report has them.
+HEADLINE_METHODS = ("noisy", "nfor")
+#: Marker of a cell where a method is worse than the noisy input (a failure).
+WORSE_MARK = "✗"
 
 
 def summary_rows(rows: list[ResultRow]) -> list[ResultRow]:
@@ -20,41 +26,82 @@ def summary_rows(rows: list[ResultRow]) -> list[ResultRow]:
     return pooled or test
 
 
+def oidn_picks(rows: list[ResultRow], oidn: list[str]) -> dict[str, str]:
+    """Method -> role of the stock OIDN modes the headline shows: the best-accuracy one (lowest
+    geometric mean relMSE over the spps of ``rows``) and the fastest one (lowest median time)."""
+    mine = [r for r in rows if r.method in oidn]
+    if not mine:
+        return {}
+    logs: dict[str, list[float]] = {}
+    for r in mine:
+        logs.setdefault(r.method, []).append(float(np.log(max(r.relmse, 1e-30))))
+    best = min(logs, key=lambda m: float(np.mean(logs[m])))
+    fastest = min(mine, key=lambda r: r.seconds_per_mpx).method
+    return {best: "best-accuracy OIDN"} if best == fastest else {best: "best-accuracy OIDN", fastest: "fastest OIDN"}
+
+
 @dataclass(frozen=True)
 class Headline:
-    """``cells[(method, spp)]``: that summary row; ``best[spp]``: the rows within the reference
-    noise floor of the lowest relMSE at that spp, best first; ``scene``: what the rows cover."""
+    """``cells[(method, spp)]``: that summary row; ``best[spp]``: the row of the lowest
+    (floor-corrected) relMSE at that spp; ``roles``: method -> why it is shown (OIDN picks);
+    ``scene``: what the rows cover."""
 
     methods: list[str]
     spps: list[int]
     cells: dict[tuple[str, int], ResultRow]
-    best: dict[int, list[ResultRow]]
+    best: dict[int, ResultRow]
+    roles: dict[str, str]
     scene: str
 
 
 def headline(report: EvaluationReport) -> Headline:
     rows = summary_rows(report.results)
-    present = list(dict.fromkeys(r.method for r in rows))
     info = {m.name: m for m in report.methods}
-    wanted = set(HEADLINE_METHODS) | set(report.models)
-    methods = [m for m in present if m in info and ({m, *info[m].same_as} & wanted or info[m].family == "model")]
+    present = [m for m in dict.fromkeys(r.method for r in rows) if m in info]
+    roles = oidn_picks(rows, [m for m in present if info[m].family == "oidn"])
+    methods = [m for m in present if {m, *info[m].same_as} & set(HEADLINE_METHODS) or m in roles
+               or info[m].family == "model" or m in report.models]
     spps = sorted({r.spp for r in rows})
     cells = {(r.method, r.spp): r for r in rows if r.method in methods}
-    best = {spp: sorted((r for r in rows if r.spp == spp and r.within_noise), key=lambda r: r.relmse) for spp in spps}
-    return Headline(methods, spps, cells, best, rows[0].scene if rows else "")
+    best = {spp: min((r for r in rows if r.spp == spp), key=error) for spp in spps}
+    return Headline(methods, spps, cells, best, roles, rows[0].scene if rows else "")
 
 
 def format_cell(row: ResultRow) -> str:
+    """relMSE, the paired call against the best stock OIDN mode (ratio of means, 95% interval)
+    and the failure mark."""
     text = f"{row.relmse:.4g}"
-    return text if row.seconds_per_mpx == 0 else f"{text} ({row.seconds_per_mpx:.3g} s/Mpx)"
+    p = row.paired
+    if p is not None and p.call != "reference":
+        text += f" ({p.ratio:.2f}x [{p.ratio_ci95[0]:.2f}, {p.ratio_ci95[1]:.2f}] {p.call})"
+    return text + (f" {WORSE_MARK} worse than noisy" if row.worse_than_noisy else "")
 
 
-def format_best(rows: list[ResultRow]) -> str:
-    """'a (relMSE)', or 'a (relMSE) ~ b ~ c' when b and c are within the reference noise of it."""
-    if not rows:
+def format_time(row: ResultRow) -> str:
+    """Median seconds per megapixel with the interquartile range; 'untimed' for the input."""
+    if row.seconds_per_mpx == 0:
+        return "untimed"
+    iqr = f" (IQR {row.seconds_iqr[0]:.3g}-{row.seconds_iqr[1]:.3g})" if row.seconds_iqr else ""
+    return f"{row.seconds_per_mpx:.3g}{iqr}"
+
+
+def format_best(row: ResultRow | None) -> str:
+    """'method (relMSE)', with 'at floor' where the reference cannot judge the cell."""
+    if row is None:
         return "n/a"
-    ties = "".join(f" ~ {r.method}" for r in rows[1:])
-    return f"{rows[0].method} ({rows[0].relmse:.4g}){ties}"
+    return f"{row.method} ({row.relmse:.4g})" + (", at floor" if row.at_floor else "")
+
+
+def failure_lines(report: EvaluationReport) -> list[str]:
+    """One line per failure: a method worse than the noisy input in a cell, a denoiser failing a
+    stress case."""
+    noisy = {(r.scene, r.held_out, r.spp): r.relmse for r in report.results
+             if r.method in {m.name for m in report.methods if m.family == "input"}}
+    lines = [f"{r.method} is worse than the noisy input on {r.scene}{' (held out)' if r.held_out else ''} at "
+             f"{r.spp} spp: relMSE {r.relmse:.3g} against {noisy.get((r.scene, r.held_out, r.spp), float('nan')):.3g}"
+             for r in report.results if r.worse_than_noisy]
+    return lines + [f"{r.method} on the stress case {r.case}: {r.verdict}" + (f" ({r.detail})" if r.detail else "")
+                    for r in denoiser_cells(report) if r.failed]
 
 
 def verdict_counts(report: EvaluationReport) -> dict[str, Counter]:
@@ -84,18 +131,26 @@ def stability_line(report: EvaluationReport) -> str:
 
 
 def headline_markdown(report: EvaluationReport) -> str:
-    """Markdown: a table of relMSE (and time) per spp for the headline methods and the best
-    methods, then one line on stability and one on model selection."""
+    """Markdown: a table of relMSE per spp for the headline methods (noisy, NFOR, the
+    best-accuracy and the fastest stock OIDN modes, the models) with their paired calls and the
+    best method, a row of their timings, then the failures, stability and model selection."""
     h = headline(report)
-    lines = ["| spp | " + " | ".join(h.methods) + " | best |", "|---:|" + "---:|" * len(h.methods) + "---|"]
+    names = [f"{m} ({h.roles[m]})" if m in h.roles else m for m in h.methods]
+    lines = ["| spp | " + " | ".join(names) + " | best |", "|---:|" + "---:|" * len(h.methods) + "---|"]
     for spp in h.spps:
         cells = [format_cell(h.cells[(m, spp)]) if (m, spp) in h.cells else "n/a" for m in h.methods]
         lines.append(f"| {spp} | " + " | ".join(cells) + f" | {format_best(h.best[spp])} |")
+    times = [format_time(h.cells[(m, h.spps[0])]) if (m, h.spps[0]) in h.cells else "n/a" for m in h.methods]
+    lines.append("| s/Mpx | " + " | ".join(times) + " | |")
     timing = report.timing
-    timed = (f"median seconds per megapixel at {timing.width} x {timing.height}, {timing.threads or 'default'} "
-             f"threads, host {timing.host or 'unknown'}") if timing else f"host {report.host or 'unknown'}"
-    lines += ["", f"relMSE on the test items ({h.scene}), mean over items; '~': within the reference noise floor "
-              f"of the best (not significant). Time: {timed}.", "", stability_line(report)]
+    timed = (f"median of {timing.repeats} runs after {timing.warmup} warm-up, seconds per megapixel at "
+             f"{timing.width} x {timing.height}, {timing.threads or 'default'} threads for every method, host "
+             f"{timing.host or 'unknown'}") if timing else f"host {report.host or 'unknown'}"
+    lines += ["", f"relMSE on the test items ({h.scene}), mean over items; in brackets the ratio to the best stock "
+              "OIDN mode of the cell with its paired bootstrap 95% interval and the call (win/loss only where the "
+              f"interval of the difference excludes 0; 'at floor': the reference is too noisy to judge); "
+              f"{WORSE_MARK}: worse than the noisy input. Time: {timed}.", "", stability_line(report)]
+    lines += [f"\n**Failure:** {f}" for f in report.failures]
     lines += [f"\n**Note:** {n}" for n in report.notes]
     chosen = [f"{r.scene}: {r.model}" for r in report.model_selection if r.chosen]
     if chosen:

@@ -1,6 +1,7 @@
 """Reductions of ``pipeline.score.loop.ItemScore`` rows: plain means by any grouping (validation,
 sweep, studies) and the evaluation's per (method, scene, spp) rows with the spread over items,
-the bootstrap interval and the reference noise floor."""
+the bootstrap interval, the reference noise floor, the floor-corrected relMSE, the timing and
+the per-cell judgements of ``pipeline.score.compare``."""
 from __future__ import annotations
 
 from collections import defaultdict
@@ -9,8 +10,9 @@ from collections.abc import Callable, Hashable, Mapping, Sequence
 import numpy as np
 from scipy.stats import bootstrap
 
+from pipeline.score.compare import mark_cells
 from pipeline.score.loop import ItemScore
-from schemas.report import ALL_SCENES, ItemResultRow, ResultRow
+from schemas.report import ALL_SCENES, ItemResultRow, MethodTiming, ResultRow
 
 #: Bootstrap of the mean relMSE over items: resamples, confidence level, seed.
 BOOTSTRAP_RESAMPLES, CONFIDENCE, BOOTSTRAP_SEED = 2000, 0.9, 0
@@ -52,13 +54,17 @@ def _optional_mean(values: list[float | None]) -> float | None:
     return None if any(v is None for v in values) else float(np.mean(values))
 
 
-def _row(key: tuple[str, bool, int, str], group: list[ItemResultRow], floor: float, seconds: float) -> ResultRow:
+def _row(key: tuple[str, bool, int, str], group: list[ItemResultRow], floor: float, timing: MethodTiming | None
+         ) -> ResultRow:
     scene, held_out, spp, method = key
     rel = [r.relmse for r in group]
     return ResultRow(method=method, scene=scene, held_out=held_out, spp=spp, relmse=float(np.mean(rel)),
                      relmse_min=min(rel), relmse_max=max(rel), relmse_ci90=interval(rel), noise_floor=floor,
+                     relmse_corrected=_optional_mean([r.relmse_corrected for r in group]),
                      **{f: float(np.mean([getattr(r, f) for r in group])) for f in AVERAGED},
-                     seconds_per_mpx=seconds, n_items=len(group), nonfinite_values=sum(r.nonfinite for r in group),
+                     seconds_per_mpx=timing.median if timing else 0.0,
+                     seconds_iqr=(timing.q1, timing.q3) if timing and timing.runs else None, n_items=len(group),
+                     nonfinite_values=sum(r.nonfinite for r in group),
                      nonfinite_items=sum(r.nonfinite > 0 for r in group),
                      bias_relmse=_optional_mean([r.bias_relmse for r in group]),
                      variance_relmse=_optional_mean([r.variance_relmse for r in group]))
@@ -86,16 +92,13 @@ def _groups(per_item: list[ItemResultRow]) -> dict[tuple[str, bool, int, str], l
 
 
 def aggregate(per_item: list[ItemResultRow], floors: Mapping[tuple[bool, str, int], float],
-              seconds_per_mpx: Mapping[str, float]) -> list[ResultRow]:
+              timings: Mapping[str, MethodTiming], noisy: str | None = None, references: Sequence[str] = ()
+              ) -> list[ResultRow]:
     """Rows per (scene, spp, method) in ``_groups`` order. ``floors``: (held out, scene, item
-    index) -> the item's noise floor; ``seconds_per_mpx``: method -> its timing. ``within_noise``
-    marks the rows whose relMSE is within the mean floor of the best of their (scene, spp)."""
+    index) -> the item's noise floor; ``timings``: method -> its timing; ``noisy``: the input's
+    method name and ``references``: the stock OIDN modes, for ``compare.mark_cells``."""
+    groups = _groups(per_item)
     rows = [_row(key, group, float(np.mean([floors[(r.held_out, r.scene, r.item)] for r in group])),
-                 seconds_per_mpx.get(key[3], 0.0)) for key, group in _groups(per_item).items()]
-    best: dict[tuple[str, bool, int], float] = {}
-    for r in rows:
-        key = (r.scene, r.held_out, r.spp)
-        best[key] = min(best.get(key, np.inf), r.relmse)
-    for r in rows:
-        r.within_noise = r.relmse - best[(r.scene, r.held_out, r.spp)] <= r.noise_floor
+                 timings.get(key[3])) for key, group in groups.items()]
+    mark_cells(rows, groups, noisy, references)
     return rows

@@ -75,6 +75,38 @@ def trimmed_mean(values: np.ndarray, trim: float) -> float:
     return float(v.mean())
 
 
+def trim_keep(values: np.ndarray, trim: float) -> np.ndarray:
+    """Bool mask of ``values``' shape: the entries ``trimmed_mean`` keeps (all but the
+    floor(trim * n) smallest and largest; ties broken by position)."""
+    if not 0.0 <= trim < 0.5:
+        raise ValueError(f"trim must be in [0, 0.5), got {trim}")
+    v = np.asarray(values).ravel()
+    keep = np.ones(v.size, dtype=bool)
+    k = int(trim * v.size)
+    if k:
+        order = np.argsort(v, kind="stable")
+        keep[order[:k]] = keep[order[v.size - k:]] = False
+    return keep.reshape(np.shape(values))
+
+
+def relmse_map(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(H, W) per-pixel relMSE of ``x`` against reference ``y``, channels averaged."""
+    x, y = _pair(x, y)
+    return ((x - y) ** 2 / (y**2 + EPS)).mean(axis=-1)
+
+
+def tile_means(values: np.ndarray, keep: np.ndarray, grid: int) -> list[float]:
+    """Mean of (H, W) ``values`` over the ``keep`` pixels of each tile of a ``grid`` x ``grid``
+    split (rows, then columns, as equal as ``np.array_split`` makes them); a tile without a kept
+    pixel gives its plain mean."""
+    out = []
+    for rows in np.array_split(np.arange(values.shape[0]), grid):
+        for cols in np.array_split(np.arange(values.shape[1]), grid):
+            tile, mask = values[np.ix_(rows, cols)], keep[np.ix_(rows, cols)]
+            out.append(float(tile[mask].mean() if mask.any() else tile.mean()))
+    return out
+
+
 def relative_squared_error(d: np.ndarray, y: np.ndarray, trim: float = 0.0) -> float:
     """Trimmed mean of d^2 / (y^2 + 0.01): an error image ``d`` relative to reference ``y``."""
     d, y = _pair(d, y)
