@@ -12,7 +12,7 @@ from pipeline.score.aggregate import aggregate, interval
 from pipeline.score.floor import noise_floor
 from pipeline.score.method import KernelSplit, Method
 from pipeline.score.metrics import relative_squared_error, relmse
-from schemas.report import ALL_SCENES, MethodInfo
+from schemas.report import ALL_SCENES, MethodInfo, MethodTiming
 from tests.evaluate.conftest import NOISY, synthetic_item
 
 
@@ -33,7 +33,7 @@ def _floors(items, held_out=()):
 def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):
     per_item, strips = evaluate(items, [NOISY, BLUR])
     assert len(per_item) == 3 * 3 * 2 and {r.item for r in per_item} == {0, 1, 2}
-    rows = aggregate(per_item, _floors(items), {"blur": 0.5})
+    rows = aggregate(per_item, _floors(items), {"blur": MethodTiming(median=0.5, q1=0.4, q3=0.6, runs=5)})
     keys = [(r.scene, r.spp, r.method) for r in rows]
     assert keys == [(s, spp, m) for s in ("box", "spheres", ALL_SCENES) for spp in (2, 4, 8) for m in ("noisy", "blur")]
     row = rows[keys.index(("box", 4, "noisy"))]
@@ -47,6 +47,7 @@ def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):
     assert pooled.n_items == 3 and pooled.relmse == pytest.approx(np.mean(every))
     assert rows[keys.index(("spheres", 4, "noisy"))].relmse_ci90 is None  # one item: no interval
     assert rows[keys.index(("box", 4, "blur"))].seconds_per_mpx == 0.5
+    assert rows[keys.index(("box", 4, "blur"))].seconds_iqr == (0.4, 0.6) and row.seconds_iqr is None
     noisy = {r.spp: r.relmse for r in rows if r.method == "noisy" and r.scene == "box"}
     assert noisy[2] > noisy[4] > noisy[8]
     assert all(r.nonfinite_items == 0 for r in rows)
@@ -56,16 +57,22 @@ def test_rows_are_item_means_with_spread_per_scene_and_over_all_scenes(items):
     assert relmse(strips[0].outputs["blur"], items[0].reference) == first["blur"] < first["noisy"]
 
 
-def test_differences_below_the_noise_floor_are_not_significant(items):
-    per_item, _ = evaluate(items[:2], [NOISY, BLUR], spps=[8])
-    noisy, blur = aggregate(per_item, _floors(items[:2]), {})
-    assert blur.relmse < noisy.relmse and blur.within_noise
-    assert not noisy.within_noise  # a clear gap: far more than the 1024-spp reference's noise
-    floor = noise_floor(items[0]).value
-    assert blur.noise_floor == pytest.approx(np.mean([noise_floor(it).value for it in items[:2]]))
-    wide = {k: noisy.relmse for k in _floors(items[:2])}  # a reference as noisy as the input itself
-    noisy, blur = aggregate(per_item, wide, {})
-    assert noisy.within_noise and blur.within_noise and floor < noisy.noise_floor
+def test_cells_call_wins_ties_floors_and_failures(items):
+    oidn = Method("oidn-high-clean", _box_blur)
+    worse = Method("bad", lambda b: b["color"] * 3.0)  # worse than the input: a failure
+    per_item, _ = evaluate(items[:2], [NOISY, oidn, worse], spps=[8])
+    floors = {(False, "box", it.index): 1e-5 for it in items[:2]}
+    rows = {r.method: r for r in aggregate(per_item, floors, {}, noisy="noisy", references=["oidn-high-clean"])}
+    assert rows["oidn-high-clean"].paired.call == "reference" and not any(r.at_floor for r in rows.values())
+    assert rows["noisy"].paired.call == "loss" and rows["noisy"].paired.ratio > 1
+    assert rows["bad"].worse_than_noisy and rows["bad"].paired.call == "loss"
+    assert not rows["noisy"].worse_than_noisy and not rows["oidn-high-clean"].worse_than_noisy
+    assert rows["noisy"].relmse_corrected < rows["noisy"].relmse  # the synthetic 1024-spp reference's floor
+    noisy_floor = {k: 10 * rows["noisy"].relmse for k in floors}  # a reference noisier than every method
+    judged = {r.method: r for r in aggregate(per_item, noisy_floor, {}, noisy="noisy",
+                                             references=["oidn-high-clean"])}
+    assert all(r.at_floor for r in judged.values())
+    assert judged["noisy"].paired.call == "at floor" and judged["bad"].worse_than_noisy  # failures still flagged
 
 
 def test_held_out_rows_come_after_the_test_rows_and_stay_out_of_all(items):
@@ -134,7 +141,8 @@ def test_noise_floor_estimates_the_references_error(items):
     item.attrs["reference"] = {"kind": "path_traced", "spp": 8 * top}
     assert noise_floor(item).value == pytest.approx(floor.value / 8)
     item.attrs["reference"] = {"kind": "path_traced", "spp": 4096, "rel_mse_estimate": 2e-4}
-    assert noise_floor(item).value == 2e-4 and "adaptive" in noise_floor(item).source
+    assert noise_floor(item).value == pytest.approx(floor.value * top / 4096) and "own estimate: 0.0002" in \
+        noise_floor(item).source
     item.attrs["reference"] = {"kind": "nfor", "spp": 64}
     with pytest.raises(ValueError, match="path-traced"):
         noise_floor(item)
@@ -154,12 +162,13 @@ def test_time_method_and_the_tiled_input(items):
     buffers = big.buffers(4)
     calls = []
     counting = Method("count", lambda b: calls.append(1) or b["color"] * 2)
-    assert time_method(counting, buffers, repeats=3, budget_s=10.0) > 0 and len(calls) == 3
+    timing = time_method(counting, buffers, repeats=5)
+    assert timing.runs == 5 and len(calls) == 6 and 0 < timing.q1 <= timing.median <= timing.q3  # 1 warm-up
     slow = Method("slow", lambda b: time.sleep(0.02) or b["color"])
-    assert time_method(slow, buffers, 3, budget_s=0.01) == pytest.approx(0.02 / (50 * 50 / 1e6), rel=0.5)
-    assert time_method(NOISY, buffers, 3, 1.0) == 0.0
-    with pytest.raises(ValueError):
-        time_method(BLUR, buffers, repeats=0, budget_s=1.0)
+    assert time_method(slow, buffers).median == pytest.approx(0.02 / (50 * 50 / 1e6), rel=0.5)
+    assert time_method(NOISY, buffers).median == 0.0 and time_method(NOISY, buffers).runs == 0
+    with pytest.raises(ValueError, match="repeats >= 5"):
+        time_method(BLUR, buffers, repeats=3)
 
 
 def test_select_applies_patterns_in_order_and_names_the_known_methods():

@@ -104,3 +104,17 @@ def test_every_verdict_from_real_inputs(cases):
         assert r.input_relmse == cell[("noisy", r.case)].relmse
         if r.relmse is not None and r.relmse > r.input_relmse * 1.0001 + 1e-6:  # worse by a visible margin
             assert r.verdict != "ok", r
+
+
+def test_a_stress_error_over_twice_the_methods_own_normal_error_is_degraded(cases):
+    blur = Method("blur", lambda b: np.clip(b["color"], 0, None))
+    fireflies = cases["fireflies"]
+    own = stability_matrix([blur], [fireflies])[0]
+    assert own.verdict == "ok" and own.normal_relmse is None  # better than its input, nothing to compare
+    normal = {("blur", False, fireflies.spp): own.relmse / 2.5}  # its normal error: 2.5x lower
+    (row,) = stability_matrix([blur], [fireflies], normal=normal)
+    assert row.verdict == "degraded" and "2.5x its own" in row.detail and row.normal_relmse == own.relmse / 2.5
+    (row,) = stability_matrix([blur], [fireflies], normal={("blur", False, fireflies.spp): own.relmse / 1.5})
+    assert row.verdict == "ok"  # within twice its normal error
+    (row,) = stability_matrix([blur], [fireflies], normal={("blur", True, fireflies.spp): own.relmse / 3})
+    assert row.verdict == "ok"  # the held-out items' errors judge only held-out cases

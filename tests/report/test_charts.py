@@ -14,7 +14,7 @@ from pipeline.report.crops import error_map, worst_window
 from pipeline.score.aggregate import aggregate
 from pipeline.score.floor import noise_floor
 from pipeline.score.method import Method
-from schemas.report import MethodInfo, Night, NightSummary
+from schemas.report import MethodInfo, MethodTiming, Night, NightSummary
 from tests.evaluate.conftest import NOISY
 
 
@@ -52,7 +52,8 @@ def rows_and_styles(items):
                Method("kpcn", lambda b: b["color"] * 0.9)]
     per_item, _ = evaluate(items, methods)
     floors = {(False, it.attrs["scene"], it.index): noise_floor(it).value for it in items}
-    rows = aggregate(per_item, floors, {"blur": 0.2, "kpcn": 3.0})
+    rows = aggregate(per_item, floors, {"blur": MethodTiming(median=0.2, q1=0.2, q3=0.2, runs=5),
+                                        "kpcn": MethodTiming(median=3.0, q1=2.9, q3=3.1, runs=5)})
     infos = [MethodInfo(name="noisy", family="input", device="cpu"),
              MethodInfo(name="blur", family="baseline", device="cpu"),
              MethodInfo(name="kpcn", family="model", device="cpu")]

@@ -17,6 +17,7 @@ from schemas.report import (
     EvaluationReport,
     ItemInfo,
     MethodInfo,
+    MethodTiming,
     MetricSettings,
     ModelSelectionRow,
     StabilityRow,
@@ -37,7 +38,9 @@ def report_and_strips(items):
     methods = [NOISY, Method("half", lambda b: b["color"] * 0.5), Method("nfor", _broken)]
     per_item, strips = evaluate(items, methods)
     floors = {(False, it.attrs["scene"], it.index): noise_floor(it) for it in items}
-    rows = aggregate(per_item, {k: f.value for k, f in floors.items()}, {"half": 2.0, "nfor": 9.0})
+    timings = {"half": MethodTiming(median=2.0, q1=1.9, q3=2.2, runs=5), "nfor": MethodTiming(median=9.0, q1=8.0,
+                                                                                              q3=9.5, runs=5)}
+    rows = aggregate(per_item, {k: f.value for k, f in floors.items()}, timings, noisy="noisy")
     report = EvaluationReport(
         store="s.zarr", model="m.pt", models={"half": "m.pt"}, variant="tiny<1>", host="test cpu",
         items=[ItemInfo(index=i, scene=it.attrs["scene"], split="test", store="s.zarr", reference_spp=f.reference_spp,
@@ -45,8 +48,8 @@ def report_and_strips(items):
                                                                                             items)],
         selection_items=[5, 6],
         metrics=MetricSettings(trim=0.001, flip_exposures=(-1.0, 3.5, 5), flip_ppd=67.0),
-        timing=TimingSettings(width=256, height=256, spp=8, source="test item 0 tiled to 256 x 256", repeats=3,
-                              budget_s=1.0, threads=1, host="test cpu"),
+        timing=TimingSettings(width=256, height=256, spp=8, source="test item 0 tiled to 256 x 256", repeats=5,
+                              threads=1, host="test cpu"),
         methods=[MethodInfo(name="noisy", family="input", device="cpu"),
                  MethodInfo(name="half", family="model", device="cpu", source="m.pt", params=10, flops_per_mpx=2e9),
                  MethodInfo(name="nfor", family="baseline", device="cpu", same_as=["nfor-twin"])],
@@ -73,7 +76,9 @@ def report_and_strips(items):
 def test_write_report_is_self_contained(report_and_strips, tmp_path):
     report, strips = report_and_strips
     html_path, json_path = write_report(report, strips, str(tmp_path / "out"), crop_size=16)
-    assert EvaluationReport.model_validate_json(open(json_path).read()) == report
+    loaded = EvaluationReport.model_validate_json(open(json_path).read())
+    assert loaded.model_dump() == report.model_dump()  # all but the per-tile scores (memory only)
+    assert all(r.tiles for r in report.per_item) and not any(r.tiles for r in loaded.per_item)
     page = open(html_path).read()
     assert "tiny&lt;1&gt;" in page and "m.pt" in page and "s.zarr" in page and "test cpu" in page
     assert not re.search(r"(src|href)=['\"](?!data:)", page)  # every asset is inline
@@ -99,10 +104,12 @@ def test_headline_markdown(report_and_strips):
     lines = md.splitlines()
     assert lines[0] == "| spp | noisy | half | nfor | best |"  # headline methods and models, in report order
     assert len([line for line in lines if re.match(r"\| \d+ \|", line)]) == 3
-    assert "half (" in lines[2] and "s/Mpx" in lines[2] and "(all)" in md
+    assert "half (" in lines[2] and "(all)" in md
+    assert "| s/Mpx | untimed | 2 (IQR 1.9-2.2) | 9 (IQR 8-9.5) | |" in lines
+    assert "median of 5 runs after 1 warm-up" in md
     assert "2 of 4 denoiser x case cells failed (1 ok, 1 degraded, 1 not applicable, 1 crashed)" in md
     assert "half on black (crashed), nfor on black (degraded)" in md and "noisy on" not in md
-    assert "256 x 256, 1 threads" in md and "box: b1-c8-k3" in md
+    assert "256 x 256, 1 threads for every method" in md and "box: b1-c8-k3" in md
 
 
 def test_history_appends_replaces_and_indexes(report_and_strips, tmp_path):
