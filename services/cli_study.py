@@ -1,7 +1,7 @@
 """`mcdp study loso|ablation|results`: the evidence of docs/results.md, from a multi-scene run
 config (``configs/library.yaml``): leave-one-scene-out models, an ablation of the library model's
-choices (two seeds each), and the page itself, written from the evaluation report and the
-studies (wired in by ``register``).
+choices (two seeds each), and the page itself, written only from the JSONs kept in
+docs/results/ (wired in by ``register``).
 
 Human output goes to stderr; the last stdout line is one JSON object."""
 from __future__ import annotations
@@ -15,6 +15,7 @@ from pipeline.paths import CONFIGS_DIR, REPO
 from services.console import fail, load_run_config, say, show_progress
 
 LIBRARY_CONFIG = CONFIGS_DIR / "library.yaml"
+RESULTS_DIR = REPO / "docs" / "results"
 #: The ablation's variants: name -> changes to the library training config (``patches``: to the
 #: patch settings). 'base' is the library model's own choice.
 ABLATION = {
@@ -74,30 +75,34 @@ def register(app: typer.Typer) -> None:
         _study("ablation", config, steps, seeds)
 
     @group.command("results")
-    def results(config: Path = typer.Argument(LIBRARY_CONFIG, help="multi-scene run config"),
-                report: Path = typer.Option(..., "--report", help="evaluation report JSON of the library models"),
+    def results(results_dir: Path = typer.Option(RESULTS_DIR, "--dir", help="the kept JSONs the page is written from"),
                 out: Path = typer.Option(REPO / "docs" / "results.md", "--out", help="markdown page to write"),
-                quickstart: Path | None = typer.Option(None, "--quickstart", help="report JSON of `make demo`"),
-                inference: Path | None = typer.Option(None, "--inference", help="JSON of benchmarks/inference.py"),
                 notes: Path | None = typer.Option(REPO / "docs" / "results-notes.md", "--notes",
                                                   help="markdown appended as written (what was tried; misses)"),
-                ) -> None:
-        """Write the results page from the library report, the studies found under the run's
-        study/ directory, and optionally the quickstart report and the inference benchmark."""
-        cfg = load_run_config(config, "mcdp study results")
-        from pipeline.paths import RunPaths
+                report: Path | None = typer.Option(None, "--report", help="keep this library evaluation report"),
+                quickstart: Path | None = typer.Option(None, "--quickstart", help="keep this `make demo` report"),
+                loso: Path | None = typer.Option(None, "--loso", help="keep this study.json of `mcdp study loso`"),
+                ablation: Path | None = typer.Option(None, "--ablation", help="keep this study.json of the ablation"),
+                inference: Path | None = typer.Option(None, "--inference", help="keep this benchmarks/inference.py "
+                                                                                 "output")) -> None:
+        """Write docs/results.md from the JSONs kept in docs/results/ (nothing else is read: run
+        it again to check the page); each of --report, --quickstart, --loso, --ablation,
+        --inference first copies that file there (reports without their per-item rows)."""
+        from pipeline.report.keep import keep_result
+
+        given = {"library": report, "quickstart": quickstart, "loso": loso, "ablation": ablation,
+                 "inference": inference}
+        for role, path in given.items():
+            if path is not None and not path.is_file():
+                fail(f"--{'report' if role == 'library' else role}: no such file: {path}")
+        if notes is not None and not notes.is_file():
+            fail(f"--notes: no such file: {notes}")
+        for role, path in given.items():
+            if path is not None:
+                say("kept", "green", keep_result(role, path, results_dir))
         from pipeline.report.results_page import write_results_page
 
-        for path, option in ((report, "--report"), (quickstart, "--quickstart"), (inference, "--inference"),
-                             (notes, "--notes")):
-            if path is not None and not path.is_file():
-                fail(f"{option}: no such file: {path}")
-        study = RunPaths.of(cfg).root / "study"
-        page = write_results_page(str(out), str(report), {k: str(study / k / "study.json") for k in ("loso", "ablation")
-                                                           if (study / k / "study.json").is_file()},
-                                  quickstart=str(quickstart) if quickstart else None,
-                                  inference=str(inference) if inference else None,
-                                  notes=notes.read_text() if notes else None)
+        page = write_results_page(out, results_dir, notes.read_text() if notes else None)
         say("wrote", "green", page)
         print(json.dumps({"page": page}))
 

@@ -1,193 +1,93 @@
-"""docs/results.md: the library models' evidence as markdown tables, written from an evaluation
-report (``schemas.report.EvaluationReport``) and the study JSONs of ``pipeline.evaluate.study``.
+"""docs/results.md: the library models' evidence as markdown tables, written only from the JSON
+files kept in one directory (``docs/results/``: ``keep.RESULT_FILES``), so anyone can regenerate and
+check it (``mcdp study results``); the page names no path of the machine that made them.
 
-Every number on the page comes from those files; the page names the commands that made them.
-"Best OIDN" is, per scene and spp, the lowest relMSE of any OIDN high-quality mode (colour only,
-albedo + normal, prefiltered auxiliaries): the bar the library models are held to.
+"Best OIDN" is, per scene and spp, the stock OIDN mode of the lowest relMSE (the paired
+comparison's reference: ``schemas.report.PairedComparison``). A value worse than the noisy input
+in its cell carries ``FAILED`` and is listed under Failures; a cell whose reference floor is
+above 10% of the best method's floor-corrected error is "at floor" and decides no target.
 """
 from __future__ import annotations
 
-import datetime as dt
 import json
-from collections import defaultdict
-
-import numpy as np
+import re
+from pathlib import Path
 
 from pipeline.core import atomic
-from schemas.report import EvaluationReport, ResultRow
+from pipeline.report.keep import RESULT_FILES
+from pipeline.report.results_tables import ALBEDO_NORMAL, FULL, Rows, scene_table, speed_lines, targets_table
+from pipeline.report.study_tables import ablation_table, study_table
+from schemas.report import EvaluationReport
 
-FULL, ALBEDO_NORMAL = "library-full", "library-albedo-normal"
-TARGET_SPPS = (4, 8, 16, 32, 64)
-
-
-def _fmt(v: float | None) -> str:
-    return "-" if v is None else f"{v:.2e}"
-
-
-def _ratio(a: float | None, b: float | None) -> str:
-    return "-" if a is None or b is None or b == 0 else f"{a / b:.2f}"
+#: An absolute path (a machine's), as JSON values may hold one.
+_ABSOLUTE = re.compile(r"(?<![\w.])/(?:[\w.+-]+/)+([\w.+-]+)")
 
 
-class _Rows:
-    """relMSE lookup (method, scene, spp) of a report's rows, with the best OIDN-high mode."""
-
-    def __init__(self, report: EvaluationReport):
-        self.by: dict[tuple[str, str, int], ResultRow] = {(r.method, r.scene, r.spp): r for r in report.results}
-        self.same = {m.name: [m.name, *m.same_as] for m in report.methods}
-        self.spps = sorted({r.spp for r in report.results})
-
-    def get(self, method: str, scene: str, spp: int) -> float | None:
-        row = self.by.get((method, scene, spp))
-        return None if row is None else row.relmse
-
-    def best_oidn(self, scene: str, spp: int) -> tuple[float | None, str]:
-        found = [(r.relmse, m) for (m, s, p), r in self.by.items()
-                 if s == scene and p == spp and any(n.startswith("oidn-high") for n in self.same.get(m, [m]))]
-        return min(found) if found else (None, "-")
-
-    def floor(self, scene: str, spp: int) -> float | None:
-        rows = [r for (_, s, p), r in self.by.items() if s == scene and p == spp]
-        return rows[0].noise_floor if rows else None
+def plain(text: str) -> str:
+    """``text`` with every absolute path cut to its file name (no machine's paths on the page)."""
+    return _ABSOLUTE.sub(lambda m: m.group(1), text)
 
 
-def _scene_table(rows: _Rows, scene: str, models: list[str]) -> list[str]:
-    head = ["spp", "noisy", "NFOR", "best OIDN-high (mode)", *models, f"{models[0]} / OIDN", f"{models[0]} / NFOR",
-            "noise floor"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---:|" * len(head)]
-    for spp in rows.spps:
-        oidn, mode = rows.best_oidn(scene, spp)
-        ours = [rows.get(m, scene, spp) for m in models]
-        nfor = rows.get("nfor", scene, spp)
-        lines.append("| " + " | ".join([str(spp), _fmt(rows.get("noisy", scene, spp)), _fmt(nfor),
-                                        f"{_fmt(oidn)} ({mode.removeprefix('oidn-high-')})", *map(_fmt, ours),
-                                        _ratio(ours[0], oidn), _ratio(ours[0], nfor),
-                                        _fmt(rows.floor(scene, spp))]) + " |")
-    return lines
+def _report(path: Path) -> EvaluationReport:
+    return EvaluationReport.model_validate_json(path.read_text())
 
 
-def _targets(rows: _Rows, scenes: list[str], held: list[str]) -> list[str]:
-    """The issue's targets, each met or missed by how much (ratios: ours / bar)."""
-    def worst(method: str, bar, spps, names) -> tuple[float, str]:
-        ratios = [(ours / ref, f"{s} at {p} spp") for s in names for p in spps
-                  if (ours := rows.get(method, s, p)) is not None and (ref := bar(s, p)) is not None]
-        return max(ratios) if ratios else (float("nan"), "-")
-
-    def oidn(s: str, p: int) -> float | None:
-        return rows.best_oidn(s, p)[0]
-
-    def noisy(s: str, p: int) -> float | None:
-        return rows.get("noisy", s, p)
-
-    def nfor(s: str, p: int) -> float | None:
-        return rows.get("nfor", s, p)
-
-    spps = [p for p in TARGET_SPPS if p in rows.spps]
-    checks = [("library scenes, 4-64 spp: library-full <= best OIDN-high", worst(FULL, oidn, spps, scenes), 1.0),
-              ("library scenes, 4-64 spp: library-full <= 0.8 x NFOR", worst(FULL, nfor, spps, scenes), 0.8),
-              ("held-out scene: library-full <= 1.2 x best OIDN-high", worst(FULL, oidn, spps, held), 1.2),
-              ("held-out scene, every spp: library-full better than the noisy input",
-               worst(FULL, noisy, rows.spps, held), 1.0),
-              ("library scenes: albedo_normal <= 1.1 x library-full",
-               worst(ALBEDO_NORMAL, lambda s, p: rows.get(FULL, s, p), spps, scenes), 1.1)]
-    lines = ["| target | worst ratio (where) | bar | met |", "|---|---:|---:|---|"]
-    for name, (ratio, where), bar in checks:
-        met = "yes" if ratio <= bar else ("no" if np.isfinite(ratio) else "not measured")
-        lines.append(f"| {name} | {ratio:.2f} ({where}) | {bar} | {met} |")
-    return lines
-
-
-def _study_table(study: list[dict], rows: _Rows | None, spps: tuple[int, ...]) -> list[str]:
-    """LOSO: one row per left-out scene and spp, beside the library model and the bars."""
-    lines = ["| scene left out | spp | trained on the other scenes | library-full (all scenes) | best OIDN-high | "
-             "NFOR | LOSO / OIDN |", "|---|---:|---:|---:|---:|---:|---:|"]
-    for r in study:
-        (scene,) = r["test_scenes"]
-        for spp in spps:
-            ours = r["relmse"].get(scene, {}).get(str(spp))
-            full = rows.get(FULL, scene, spp) if rows else None
-            oidn = rows.best_oidn(scene, spp)[0] if rows else None
-            nfor = rows.get("nfor", scene, spp) if rows else None
-            lines.append(f"| {scene} | {spp} | {_fmt(ours)} | {_fmt(full)} | {_fmt(oidn)} | {_fmt(nfor)} | "
-                         f"{_ratio(ours, oidn)} |")
-    return lines
-
-
-def _ablation_table(study: list[dict], spps: tuple[int, ...]) -> list[str]:
-    """Per variant: mean over seeds of the mean over scenes, +- half the seeds' range, and the
-    ratio to 'base'."""
-    per: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
-    for r in study:
-        for spp in spps:
-            values = [by[str(spp)] for by in r["relmse"].values() if str(spp) in by]
-            if values:
-                per[r["variant"]][spp].append(float(np.mean(values)))
-    base = {spp: float(np.mean(v)) for spp, v in per.get("base", {}).items()}
-    head = ["variant", *(f"{s} spp" for s in spps), *(f"/ base at {s}" for s in spps)]
-    lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (2 * len(spps))]
-    for variant, by in per.items():
-        cells = [f"{np.mean(by[s]):.2e} ± {(max(by[s]) - min(by[s])) / 2:.1e}" if by.get(s) else "-" for s in spps]
-        ratios = [_ratio(float(np.mean(by[s])), base.get(s)) if by.get(s) else "-" for s in spps]
-        lines.append(f"| {variant} | " + " | ".join(cells + ratios) + " |")
-    return lines
-
-
-def write_results_page(out: str, report_json: str, studies: dict[str, str], quickstart: str | None = None,
-                       inference: str | None = None, notes: str | None = None) -> str:
-    """Write the page to ``out``; returns its path. ``notes``: markdown appended as it is."""
-    report = EvaluationReport.model_validate_json(open(report_json).read())
-    rows = _Rows(report)
+def _evaluation(report: EvaluationReport, title: str, name: str) -> list[str]:
+    """A report's sections: targets (library only), failures, every scene's table, speed."""
+    rows = Rows(report)
+    models = [m for m in (FULL, ALBEDO_NORMAL) if m in report.models] or list(report.models) or ["kpcn"]
     held = sorted({i.scene for i in report.items if i.held_out})
     scenes = sorted({i.scene for i in report.items if not i.held_out})
-    models = [m for m in (FULL, ALBEDO_NORMAL) if m in report.models] or list(report.models)
-    info = {m.name: m for m in report.methods}
-    date = dt.datetime.now(dt.UTC).date().isoformat()
-    lines = [
-        "# Results: the library models", "",
-        f"Written by `mcdp study results` on {date} from `{report_json}` (made by `mcdp evaluate "
-        "configs/library.yaml`) and the studies of `mcdp study loso` / `mcdp study ablation`. relMSE, mean over a "
-        "scene's test items (0.1% trimmed per image), against path-traced references whose own estimated relMSE "
-        "is the noise floor. The models never saw these items: they trained on the train items and were selected "
-        "on the validation items.", "",
-        f"Host: {report.host or 'unknown'}; evaluation device {report.variant} renders, models on the CPU.", "",
-        "## Models", "",
-        "| model | feature set | params | GFLOP/Mpx | training steps (planned) | stopped by |",
-        "|---|---|---:|---:|---:|---|"]
-    for m in models:
-        t = info[m].training
-        lines.append(f"| {m} | {t.feature_set if t else '-'} | {info[m].params} | "
-                     f"{(info[m].flops_per_mpx or 0) / 1e9:.0f} | {t.steps_done if t else '-'} "
-                     f"({t.steps_planned if t else '-'}) | {t.stopped_by if t else '-'} |")
-    lines += ["", "## Targets", "", *_targets(rows, scenes, held), ""]
-    for scene in scenes + (["all"] if ("noisy", "all", rows.spps[0]) in rows.by else []):
-        lines += [f"## {scene}" + (" (every library scene)" if scene == "all" else " (test items)"), "",
-                  *_scene_table(rows, scene, models), ""]
+    lines = [f"## {title}", "", f"From `docs/results/{name}`. Host: {plain(report.host or 'unknown')}; renders "
+             f"{report.variant}.", ""]
+    if name == RESULT_FILES["library"]:
+        lines += ["### Targets", "", *targets_table(rows, scenes, held), ""]
+    lines += ["### Failures", "", *([f"- {plain(f)}" for f in report.failures] or ["none"]), ""]
+    pooled = ["all"] if len(scenes) > 1 else []
+    for scene in scenes + pooled:
+        label = "every test scene pooled" if scene == "all" else "test items"
+        lines += [f"### {scene} ({label})", "", *scene_table(rows, scene, models), ""]
     for scene in held:
-        lines += [f"## {scene}: held out, never trained on", "", *_scene_table(rows, scene, models), ""]
-    if inference:
-        bench = json.loads(open(inference).read().strip().splitlines()[-1])
-        lines += ["## Speed", "", "`benchmarks/inference.py` (512 x 512, side by side in one run): "
-                  + ", ".join(f"{k} {v}" for k, v in bench.items()), ""]
-    if quickstart:
-        qs = EvaluationReport.model_validate_json(open(quickstart).read())
-        qrows = _Rows(qs)
-        (qscene,) = sorted({i.scene for i in qs.items if not i.held_out}) or ["-"]
-        lines += ["## `make demo`: the library model fine-tuned on the quickstart scene", "",
-                  *_scene_table(qrows, qscene, list(qs.models) or ["kpcn"]), ""]
-    spps = tuple(p for p in (4, 16, 64) if p in rows.spps)
-    if "loso" in studies:
-        loso = json.loads(open(studies["loso"]).read())
-        steps = sorted({r["steps"] for r in loso})
-        lines += ["## Leave one scene out", "", f"Each model trained on four library scenes ({steps} steps, validated "
-                  "on those scenes only) and scored on the fifth scene's test items.", "",
-                  *_study_table(loso, rows, spps), ""]
-    if "ablation" in studies:
-        abl = json.loads(open(studies["ablation"]).read())
-        steps = sorted({r["steps"] for r in abl})
-        seeds = len({r["seed"] for r in abl})
-        lines += ["## Ablation", "", f"The library model's choices, one at a time, {seeds} seeds each ({steps} steps; "
-                  "relMSE: mean over seeds of the mean over the library scenes' test items, ± half the seeds' range).",
-                  "", *_ablation_table(abl, spps), ""]
+        lines += [f"### {scene}: held out, never trained on", "", *scene_table(rows, scene, models, held_out=True), ""]
+    return lines + ["### Speed", "", *speed_lines(report, models[0]), ""]
+
+
+def results_markdown(results_dir: str | Path, notes: str | None = None) -> str:
+    """The page from the files of ``results_dir`` (``RESULT_FILES``); ``notes``: markdown
+    appended as it is."""
+    d = Path(results_dir)
+    have = {role: d / name for role, name in RESULT_FILES.items() if (d / name).is_file()}
+    lines = ["# Results: the library models", "",
+             "Written by `mcdp study results` from the JSON files in `docs/results/` (kept in the repository; run it "
+             "again to check this page). relMSE: mean over a scene's test items (0.1% trimmed per image) against "
+             "path-traced references; in brackets the floor-corrected relMSE (the reference's own error, estimated "
+             "from independent halves, taken out). Ratios to the best stock OIDN mode carry a paired bootstrap 95% "
+             "interval over items and tiles; a win or loss is called only where the interval of the difference "
+             "excludes 0. `FAILED`: worse than the noisy input. `at floor`: the reference's error is above 10% of "
+             "the best method's; no call.", ""]
+    if "library" not in have:
+        lines += ["The library evaluation (`mcdp evaluate configs/library.yaml`, 8 test items per library scene and "
+                  "4 of the held-out scene) is not in `docs/results/`: keep it with `mcdp study results --report "
+                  "runs/library/report/report.json`.", ""]
+    for role, title in (("library", "Library evaluation (configs/library.yaml)"),
+                        ("quickstart", "`make demo`: the library model fine-tuned on the quickstart scene")):
+        if role in have:
+            lines += _evaluation(_report(have[role]), title, have[role].name)
+    library = Rows(_report(have["library"])) if "library" in have else None
+    if "loso" in have:
+        lines += study_table(json.loads(have["loso"].read_text()), library)
+    if "ablation" in have:
+        lines += ablation_table(json.loads(have["ablation"].read_text()))
+    if "inference" in have:
+        bench = json.loads(have["inference"].read_text().strip().splitlines()[-1])
+        lines += ["## Inference benchmark", "", "`benchmarks/inference.py` (side by side in one run): "
+                  + ", ".join(f"{k} {plain(str(v))}" for k, v in bench.items()), ""]
     if notes:
         lines += [notes.strip(), ""]
-    atomic.write_text(out, "\n".join(lines) + "\n")
-    return out
+    return "\n".join(lines) + "\n"
+
+
+def write_results_page(out: str | Path, results_dir: str | Path, notes: str | None = None) -> str:
+    """Write ``results_markdown`` to ``out``; returns its path."""
+    atomic.write_text(out, results_markdown(results_dir, notes))
+    return str(out)
