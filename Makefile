@@ -2,7 +2,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: bootstrap demo test schemas bench clean
+.PHONY: bootstrap demo test schemas results bench clean
 
 bootstrap:
 	@bash scripts/bootstrap.sh
@@ -16,6 +16,9 @@ test: bootstrap
 
 schemas: bootstrap
 	$(PY) -m schemas.export
+
+results: bootstrap  # docs/results.md from the JSONs kept in docs/results/ (and nothing else)
+	$(VENV)/bin/mcdp study results
 
 bench: bootstrap
 	$(PY) benchmarks/render_throughput.py --quick

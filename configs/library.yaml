@@ -1,17 +1,19 @@
 # The library dataset: every built-in scene at 128x128, the training set of the shipped models.
 # `mcdp run configs/library.yaml --until dataset` renders it (resumable; on one process per core).
-# Five scenes are trained on (train items), selected on (validation items) and reported on (test
-# items); reading_room contributes only test items: the scene no library model has seen.
+# Five scenes are trained on (train items), selected on (validation items) and reported on (8 test
+# items each: enough for paired intervals, docs/evaluation.md); reading_room contributes only 4 test
+# items: the scene no library model has seen. A store rendered with the earlier 4 test items per
+# scene is refused (items are numbered space by space): render these counts into a new store.
 kind: run_config
 name: library
 work_dir: ../runs
 dataset:
   spaces:
-    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 1, test_count: 8}
     - {space: perturbations/reading_room.yaml, train_count: 0, validation_count: 0, test_count: 4}
   render:
     width: 128

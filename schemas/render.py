@@ -56,7 +56,11 @@ class ReferenceSettings(StrictModel):
     with the threshold null it is ``reference_spp``. The default threshold, 5e-4, is the rule
     "a reference at least ~3x more accurate than the best method at the top rung" for the
     built-in scenes (OIDN and our models score 1.3e-3 to 2e-3 at 64 spp there); the report draws
-    each item's estimate as the noise floor."""
+    each item's estimate as the noise floor. With ``input_fraction`` set, a validation or test
+    reference is judged against what it will judge instead: rendered at full size in two
+    independent halves, doubling, until the relMSE estimated from those halves is below
+    ``input_fraction`` x the item's own top-rung input relMSE (estimated from its halves), or
+    ``max_spp`` (``pipeline.references.judged``)."""
 
     kind: Literal["path_traced", "nfor"] = "nfor"
     # titles, not descriptions: one line each in a form
@@ -67,6 +71,10 @@ class ReferenceSettings(StrictModel):
     nfor_spp_factor: Annotated[int, Since(2)] = Field(
         2, ge=1, le=16, title="NFOR-style references: spp as a multiple of the top rung's full spp (2, the "
                               "thesis's; benchmarks/references.py measures cost and error)")
+    input_fraction: Annotated[float | None, Since(3)] = Field(
+        None, gt=0, lt=1, title="Validation/test references: traced at full size in two halves until their "
+                                "estimated relMSE is below this fraction of the item's top-rung input relMSE, or "
+                                "max_spp (null: the probes' rel_mse_threshold)")
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""

@@ -111,7 +111,8 @@ def render_item(store_path: str, cfg: DatasetConfig, item: PlannedItem) -> dict:
         inline_spp = inline_reference_spp(cfg.render, item.split)
         result = render_ladder(scene, ladder, seed_ladder, inline_spp)
         inline = (result.reference, result.nonfinite.pop("reference", 0)) if inline_spp else None
-        ref = render_item_reference(scene, space, cfg.render, pert, item.split, seed_ref, inline)
+        top = tuple(result.halves[h]["color"][-1] for h in ("A", "B"))
+        ref = render_item_reference(scene, space, cfg.render, pert, item.split, seed_ref, inline, top)
     attrs = {
         "index": item.index,
         "split": item.split,

@@ -58,7 +58,18 @@ def test_evaluate_store_writes_every_section(store_report):
 
     # the JSON carries the floor and the interval columns
     raw = json.loads(open(json_path).read())
-    assert {"noise_floor", "relmse_ci90", "relmse_min", "relmse_max", "within_noise"} <= set(raw["results"][0])
+    assert {"noise_floor", "relmse_ci90", "relmse_min", "relmse_max", "relmse_corrected", "at_floor", "paired",
+            "worse_than_noisy", "seconds_iqr"} <= set(raw["results"][0])
+    assert "tiles" not in raw["per_item"][0]  # the paired comparison's units stay in memory
+    for r in report.results:  # every method against the cell's best stock OIDN mode
+        assert r.paired is not None and r.paired.reference.startswith("oidn-")
+        low, high = r.paired.diff_ci95
+        assert low <= r.paired.diff <= high and (r.paired.call == "at floor") == (r.at_floor and r.paired.call !=
+                                                                                  "reference")
+        if r.paired.call in ("win", "loss", "tie"):
+            assert (r.paired.call == "win") == (high < 0) and (r.paired.call == "loss") == (low > 0)
+        assert r.relmse_corrected < r.relmse  # the 256-spp reference's own error taken out
+    assert all(t.runs == 5 and t.q1 <= t.median <= t.q3 for n, t in report.timings.items() if n != "noisy")
     assert {"noise_floor", "floor_source", "split", "scene"} <= set(raw["items"][0])
 
     cases = [c.name for c in report.stress_cases]

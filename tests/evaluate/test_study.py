@@ -6,6 +6,7 @@ import pytest
 from pipeline.dataset import build_dataset
 from pipeline.evaluate.study import ablation, leave_one_out
 from pipeline.flows.compose import run_study
+from pipeline.report.keep import keep_result
 from pipeline.report.results_page import write_results_page
 from pipeline.store import DatasetStore
 from schemas.io import load
@@ -48,10 +49,12 @@ def test_ablation_seeds_each_variant_and_the_page_reports_them(two_scene_store, 
     assert [(r.variant, r.seed, r.training.seed) for r in runs][:2] == [("base", 0, 0), ("base", 1, 1)]
     assert runs[-1].patches.size == 16 and runs[2].training.reconstruction == "direct"
     run_study(two_scene_store, runs, str(tmp_path / "ablation"))
-    page = write_results_page(str(tmp_path / "results.md"), store_report[1],
-                              {"ablation": str(tmp_path / "ablation" / "study.json")},
-                              notes="## What was tried\n\nkernel sizes 5 to 21")
+    kept = tmp_path / "kept"
+    keep_result("library", store_report[1], kept)
+    keep_result("ablation", tmp_path / "ablation" / "study.json", kept)
+    page = write_results_page(tmp_path / "results.md", kept, notes="## What was tried\n\nkernel sizes 5 to 21")
     text = open(page).read()
-    assert "## Targets" in text and "## Ablation" in text and "| direct |" in text and "| patch-16 |" in text
-    assert "best OIDN-high (mode)" in text and "mcdp study results" in text
+    assert "### Targets" in text and "## Ablation" in text and "| direct |" in text and "| patch-16 |" in text
+    assert "best OIDN (mode)" in text and "mcdp study results" in text and "docs/results/library.json" in text
+    assert str(tmp_path) not in text and "/ OIDN [95%] call" in text
     assert text.rstrip().endswith("## What was tried\n\nkernel sizes 5 to 21")
