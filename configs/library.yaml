@@ -23,8 +23,13 @@ dataset:
     reference:
       kind: nfor                # training items: NFOR of two fresh halves at 2x the top rung
       nfor_spp_factor: 2        # (i.e. 2x the top rung's 64 spp; cost and error: benchmarks/references.py)
-      rel_mse_threshold: 5.0e-4 # validation and test items: path traced until this estimated relMSE
-      max_spp: 4096           # the glass caustics stay above the threshold there (recorded per item)
+      # validation and test items: path traced at 128x128 in two halves until their own estimated
+      # relMSE is below 0.3% of the item's 64-spp input relMSE: the best method removes at most ~35x
+      # of that error in the library scenes (bathroom), so the reference stays near 10% of the best
+      # method's error, checked per cell by the evaluation ("at floor" where missed). About 2.5 h of
+      # references on 2 CPU cores (up to 32768 spp x 49 items), minutes on a GPU.
+      input_fraction: 0.003
+      max_spp: 32768
 patches:
   size: 64
   per_item: 8

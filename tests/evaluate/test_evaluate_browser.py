@@ -41,8 +41,13 @@ def test_report_renders_in_chromium(browser, store_report):
     charts = browser.execute_script(
         "return Array.from(document.querySelectorAll('img.chart')).map(i => {const r = i.getBoundingClientRect(); "
         "return [i.alt, r.left, r.right, r.width / i.naturalWidth, document.documentElement.clientWidth]})")
-    assert len(charts) == 5 and {c[0] for c in charts} >= {"relMSE against spp", "accuracy against speed at 2 spp"}
+    assert len(charts) == 6 and {c[0] for c in charts} >= {"relMSE against spp", "accuracy against speed at 2 spp",
+                                                           "relMSE over the best OIDN mode"}
     assert all(left >= 0 and right <= page + 1 and 0.3 < scale <= 1.0 for _, left, right, scale, page in charts)
+    tables = browser.execute_script(  # every table fits the 1400 px window: no sideways scrolling
+        "return Array.from(document.querySelectorAll('table')).map(t => t.getBoundingClientRect().right)")
+    width = browser.execute_script("return document.documentElement.clientWidth")
+    assert len(tables) >= 6 and max(tables) <= width, (max(tables), width)
     height = browser.execute_script("return document.documentElement.scrollHeight")
     browser.set_window_size(1400, min(height, 16000))
     ARTIFACTS.mkdir(exist_ok=True)

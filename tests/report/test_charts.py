@@ -4,8 +4,11 @@ from matplotlib.text import Text
 
 from pipeline.evaluate.run import evaluate
 from pipeline.report.charts import (
+    OKABE_ITO,
+    WORSE_LABEL,
     error_spp_figure,
     method_styles,
+    paired_figure,
     pareto_front,
     speed_accuracy_figure,
     trend_figure,
@@ -53,7 +56,8 @@ def rows_and_styles(items):
     per_item, _ = evaluate(items, methods)
     floors = {(False, it.attrs["scene"], it.index): noise_floor(it).value for it in items}
     rows = aggregate(per_item, floors, {"blur": MethodTiming(median=0.2, q1=0.2, q3=0.2, runs=5),
-                                        "kpcn": MethodTiming(median=3.0, q1=2.9, q3=3.1, runs=5)})
+                                        "kpcn": MethodTiming(median=3.0, q1=2.9, q3=3.1, runs=5)},
+                     noisy="noisy", references=["blur"])
     infos = [MethodInfo(name="noisy", family="input", device="cpu"),
              MethodInfo(name="blur", family="baseline", device="cpu"),
              MethodInfo(name="kpcn", family="model", device="cpu")]
@@ -83,6 +87,8 @@ def test_charts_keep_every_label_inside_the_image(rows_and_styles):
     texts = _texts_inside(error_spp_figure(rows, styles))
     assert {"spp", "relMSE", "box", "spheres", "all test scenes", "reference noise floor"} <= set(texts)
     assert any(t.startswith("$\\mathdefault{10^") for t in texts)  # log tick labels drawn whole
+    texts = _texts_inside(paired_figure(rows, styles))
+    assert {"relMSE / best stock OIDN", "box: best methods", "kpcn"} <= set(texts)
     nights = [Night(date=f"2026-01-0{d}", report_json="r.json", summary=[
         NightSummary(method="noisy", spp=4, relmse=0.1 * d, ssim=0.5, flip=0.2, seconds_per_mpx=0.0)])
         for d in (1, 2)]
@@ -94,3 +100,18 @@ def test_families_have_their_own_markers_and_models_stand_out(rows_and_styles):
     assert len({styles[m].marker for m in ("noisy", "blur", "kpcn")}) == 3
     assert styles["kpcn"].size > styles["blur"].size and styles["kpcn"].zorder > styles["blur"].zorder
     assert styles["kpcn"].linewidth > styles["noisy"].linewidth
+
+
+def test_oidn_modes_are_told_apart_without_colour_and_failures_are_circled(rows_and_styles):
+    modes = [f"oidn-{q}-{a}" for q in ("fast", "balanced", "high") for a in ("color", "aux", "clean")]
+    styles = method_styles([MethodInfo(name="noisy", family="input", device="cpu"),
+                            *(MethodInfo(name=m, family="oidn", device="cpu") for m in modes),
+                            MethodInfo(name="kpcn", family="model", device="cpu")])
+    looks = {(styles[m].marker, styles[m].filled, styles[m].linestyle) for m in modes}
+    assert len(looks) == len(modes)  # marker x fill x line: every mode its own, in greyscale too
+    assert all(styles[m].color in OKABE_ITO for m in [*modes, "kpcn"])
+    rows, base = rows_and_styles
+    bad = [r.model_copy(update={"worse_than_noisy": r.method == "kpcn"}) for r in rows]
+    assert WORSE_LABEL in _texts_inside(error_spp_figure(bad, base))
+    clean = [r.model_copy(update={"worse_than_noisy": False}) for r in rows]
+    assert WORSE_LABEL not in _texts_inside(error_spp_figure(clean, base))
