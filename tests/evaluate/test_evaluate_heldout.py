@@ -65,7 +65,7 @@ def test_the_stage_reports_a_test_only_scene_as_held_out(tmp_path):
     for it in [synthetic_item(4, "living_room", [1, 2, 4]), synthetic_item(5, "living_room", [1, 2, 4]),
                synthetic_item(9, "reading_room", [1, 2, 4])]:
         store.write_item(it.index, it.halves, it.reference, {**it.attrs, "ladder": it.ladder})
-    cfg = EvaluationConfig(methods=["noisy", "gaussian"], timing_size=32, timing_repeats=1)
+    cfg = EvaluationConfig(methods=["noisy", "gaussian"], timing_size=32)
     _, json_path = evaluate_store(store.path, None, cfg, str(tmp_path / "report"))
     report = EvaluationReport.model_validate_json(open(json_path).read())
     assert [(i.index, i.held_out) for i in report.items] == [(4, False), (5, False), (9, True)]
