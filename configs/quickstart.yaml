@@ -9,8 +9,9 @@ dataset:
     height: 64
     spp_ladder: [1, 2, 4, 8, 16, 32]   # per half buffer: full estimates at 2..64 spp
     max_depth: 8
-    # references (the defaults): NFOR-style for training items, path traced for validation and
-    # test items until their estimated relMSE is below 5e-4
+    reference:  # training items: NFOR-style (the default)
+      input_fraction: 0.003  # validation and test items: traced in halves until their own error is
+      max_spp: 32768         # 0.3% of the item's 64-spp input error (docs/evaluation.md), about 45 s each
   train_count: 6
   validation_count: 1   # early stopping, best checkpoint, model-size selection
   test_count: 2         # the report's tables and charts

@@ -90,6 +90,6 @@ def store_report(tiny_store, tiny_store_patches, tmp_path_factory) -> tuple[str,
 
     out = tmp_path_factory.mktemp("store-report")
     model = train(tiny_store_patches, TINY_TRAINING, str(out / "model"))
-    cfg = EvaluationConfig(methods=["*"], timing_repeats=1, timing_size=64, model_sweep=ModelSweepConfig(
+    cfg = EvaluationConfig(methods=["*"], timing_size=64, model_sweep=ModelSweepConfig(
         enabled=True, blocks=[1], channels=[4, 8], kernel_sizes=[3], steps=10))
     return evaluate_run(tiny_store, model, cfg, str(out / "report"), TINY_TRAINING, tiny_store_patches)
