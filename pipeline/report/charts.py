@@ -197,7 +197,8 @@ def error_spp_figure(rows: list[ResultRow], styles: dict[str, Style]) -> Figure:
 
 def _paired_panel(ax, mine: list[ResultRow], styles: dict[str, Style]) -> None:
     spps = sorted({r.spp for r in mine})
-    for method in dict.fromkeys(r.method for r in mine if r.paired is not None):
+    near = {r.method for r in mine if r.paired is not None and r.paired.ratio <= ZOOM_MAX}
+    for method in dict.fromkeys(r.method for r in mine if r.method in near):
         s = styles[method]
         pts = sorted((r for r in mine if r.method == method and r.paired is not None), key=lambda r: r.spp)
         ratio = [min(r.paired.ratio, ZOOM_MAX) for r in pts]
@@ -218,9 +219,10 @@ def _paired_panel(ax, mine: list[ResultRow], styles: dict[str, Style]) -> None:
 
 
 def paired_figure(rows: list[ResultRow], styles: dict[str, Style]) -> Figure:
-    """The zoomed panel per scene: every method's relMSE over its cell's best stock OIDN mode
-    against spp, with the paired bootstrap 95% interval; ratios above ``ZOOM_MAX`` sit at the
-    top edge; spps at the reference floor shaded (no call there)."""
+    """The zoomed panel per scene: the relMSE of every method within ``ZOOM_MAX`` x the cell's
+    best stock OIDN mode at some spp, over that mode, against spp, with the paired bootstrap 95%
+    interval; its ratios above ``ZOOM_MAX`` sit at the top edge; spps at the reference floor
+    shaded (no call there)."""
     panels = list(dict.fromkeys((r.scene, r.held_out) for r in rows if r.paired is not None))
     fig, axes = _grid(max(len(panels), 1))
     for ax, key in zip(axes, panels):

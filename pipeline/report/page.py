@@ -69,7 +69,7 @@ _CSS = """
 body { font-family: sans-serif; margin: 1.5em; max-width: 1360px; }
 table { border-collapse: collapse; margin-bottom: 1.5em; font-size: 0.8em; }
 td, th { border: 1px solid #bbb; padding: 0.15em 0.35em; text-align: right; }
-th { overflow-wrap: anywhere; max-width: 7em; }
+th { max-width: 7em; }
 td.t, th.t { text-align: left; }
 td.m { text-align: left; white-space: nowrap; }
 .best { font-weight: bold; }
@@ -223,7 +223,7 @@ def _per_item(report: EvaluationReport) -> str:
         return f"<td class=bad>{value:.4g} {WORSE_MARK}</td>" if worse else f"<td>{value:.4g}</td>"
 
     head = ("<tr><th>item</th><th class=t>scene</th><th>spp</th><th>noise floor</th>"
-            + "".join(f"<th>{_esc(m)}</th>" for m in methods) + "</tr>")
+            + "".join(f"<th>{_esc(m).replace('-', '-<wbr>')}</th>" for m in methods) + "</tr>")
     body = "".join(
         f"<tr><td>{item}</td><td class=t>{_esc(_scene(scene, held))}</td><td>{spp}</td>"
         f"<td>{floors[(held, scene, item)]:.3g}</td>"
