@@ -20,3 +20,20 @@ def test_plain_cuts_absolute_paths_to_their_names():
     text = "source /work/main/runs/quickstart/dataset.zarr item 6, model /home/u/models/library-full.pt"
     assert plain(text) == "source dataset.zarr item 6, model library-full.pt"
     assert plain("runs/quickstart/report.json and 1/2 spp") == "runs/quickstart/report.json and 1/2 spp"
+
+
+def test_the_documented_command_keeps_a_report_and_writes_the_page(tmp_path):
+    from typer.testing import CliRunner
+
+    from services.cli import app
+
+    notes = REPO / "docs" / "results-notes.md"
+    out = tmp_path / "results.md"
+    res = CliRunner().invoke(app, ["study", "results", "--dir", str(tmp_path / "kept"), "--out", str(out),
+                                   "--quickstart", str(RESULTS / "quickstart.json"), "--notes", str(notes)])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "kept" / "quickstart.json").is_file()
+    assert out.read_text() == results_markdown(tmp_path / "kept", notes.read_text())
+    assert "## `make demo`" in out.read_text() and "docs/results/quickstart.json" in out.read_text()
+    bad = CliRunner().invoke(app, ["study", "results", "--dir", str(tmp_path), "--report", str(tmp_path / "no.json")])
+    assert bad.exit_code == 2 and "--report: no such file" in bad.output
