@@ -1,17 +1,19 @@
 # The library dataset: every built-in scene at 128x128, the training set of the shipped models.
 # `mcdp run configs/library.yaml --until dataset` renders it (resumable; on one process per core).
-# Five scenes are trained on (train items), selected on (validation items) and reported on (test
-# items); reading_room contributes only test items: the scene no library model has seen.
+# Five scenes are trained on (train items), selected on (validation items) and reported on (8 test
+# items each: enough for paired intervals, docs/evaluation.md); reading_room contributes only 4 test
+# items: the scene no library model has seen. A store rendered with the earlier 4 test items per
+# scene is refused (items are numbered space by space): render these counts into a new store.
 kind: run_config
 name: library
 work_dir: ../runs
 dataset:
   spaces:
-    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 1, test_count: 4}
-    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 1, test_count: 4}
+    - {space: perturbations/living_room.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/bathroom.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/kitchen.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/courtyard.yaml, train_count: 24, validation_count: 1, test_count: 8}
+    - {space: perturbations/glass_still_life.yaml, train_count: 24, validation_count: 1, test_count: 8}
     - {space: perturbations/reading_room.yaml, train_count: 0, validation_count: 0, test_count: 4}
   render:
     width: 128
@@ -21,8 +23,13 @@ dataset:
     reference:
       kind: nfor                # training items: NFOR of two fresh halves at 2x the top rung
       nfor_spp_factor: 2        # (i.e. 2x the top rung's 64 spp; cost and error: benchmarks/references.py)
-      rel_mse_threshold: 5.0e-4 # validation and test items: path traced until this estimated relMSE
-      max_spp: 4096           # the glass caustics stay above the threshold there (recorded per item)
+      # validation and test items: path traced at 128x128 in two halves until their own estimated
+      # relMSE is below 0.3% of the item's 64-spp input relMSE: the best method removes at most ~35x
+      # of that error in the library scenes (bathroom), so the reference stays near 10% of the best
+      # method's error, checked per cell by the evaluation ("at floor" where missed). About 2.5 h of
+      # references on 2 CPU cores (up to 32768 spp x 49 items), minutes on a GPU.
+      input_fraction: 0.003
+      max_spp: 32768
 patches:
   size: 64
   per_item: 8

@@ -27,11 +27,12 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def build_card(model: Path, config_path: Path, feature_set: str, store: str, patches: str) -> dict:
+def build_card(model: Path, config_path: Path, training_fp: str, feature_set: str, store: str, patches: str) -> dict:
     """The card of a freshly trained model: its file's SHA-256 and its content digest (checked
     whenever the model is loaded), its training config and summary (steps, how it stopped, best
-    validation scores), the data it saw (the store's render fingerprint and spaces,
-    the patch store's items and settings) and the command that retrains it."""
+    validation scores), the data it saw (the store's render fingerprint and spaces, ``training_fp``
+    of the config's dataset (``pipeline.dataset.plan.training_fingerprint``), the patch store's
+    items and settings) and the command that retrains it."""
     import zarr
 
     from pipeline.store import DatasetStore
@@ -51,6 +52,7 @@ def build_card(model: Path, config_path: Path, feature_set: str, store: str, pat
         "train_s": extra.get("total_s"), "device": extra.get("device"), "host": platform.node(),
         "validation": extra.get("validation") or extra.get("best"),
         "data": {"render_fingerprint": attrs.get("fingerprint"), "spaces": attrs.get("spaces"),
+                 "training_fingerprint": training_fp,
                  "resolution": attrs.get("resolution"), "ladder": attrs.get("ladder"),
                  "patches": {"count": patch_attrs.get("count"), "items": len(patch_attrs.get("items") or []),
                              "config": patch_attrs.get("config")}},
@@ -142,6 +144,7 @@ def register(app: typer.Typer) -> None:
         """Render the library dataset (resumes), extract its patches, train one model per feature
         set with the config's training section, and write each as models/library-*.pt with its
         card. Minutes on a GPU, about an hour per model on 2 CPU cores."""
+        from pipeline.dataset.plan import training_fingerprint
         from pipeline.train.shipped import SHIPPED, write_card
 
         unknown = [fs for fs in feature_set if fs not in SHIPPED]
@@ -164,7 +167,7 @@ def register(app: typer.Typer) -> None:
             out.mkdir(parents=True, exist_ok=True)
             target = out / SHIPPED[fs]
             shutil.copyfile(model, target)
-            card = build_card(target, config, fs, data["store"], data["patches"])
+            card = build_card(target, config, training_fingerprint(cfg.dataset), fs, data["store"], data["patches"])
             write_card(target, card)
             written[fs] = {"model": str(target), "card": card}
             say("wrote", "green", f"{target} ({card['bytes'] / 1e6:.1f} MB, {card['steps']} steps, stopped by "

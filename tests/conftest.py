@@ -66,14 +66,14 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     cfg.dataset.render.spp_ladder = [1, 2, 4, 8]
     cfg.dataset.render.reference_spp = 256  # fixed, traced in the ladder launch: cheap
     cfg.dataset.render.reference = cfg.dataset.render.reference.model_copy(
-        update={"kind": "path_traced", "rel_mse_threshold": None})
+        update={"kind": "path_traced", "rel_mse_threshold": None, "input_fraction": None})
     items = cfg.dataset.spaces[0]
     items.train_count, items.validation_count, items.test_count = 3, 1, 1
     cfg.patches.size = 16
     cfg.patches.per_item = 8
     # from scratch and small (the quickstart fine-tunes the shipped model: tests/train/test_shipped.py)
     cfg.training = TrainingConfig(kernel_size=5, blocks=2, channels=32, steps=30, batch_size=16, device="auto")
-    cfg.evaluation.timing_repeats = 1
+    cfg.evaluation.timing_repeats = 5
     sweep = cfg.evaluation.model_sweep
     sweep.blocks, sweep.channels, sweep.kernel_sizes, sweep.steps = [1], [4, 8], [3], 10
     return cfg

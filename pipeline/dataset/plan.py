@@ -64,6 +64,27 @@ def render_fingerprint(cfg: DatasetConfig) -> str:
     return _digest(_fingerprinted(cfg.render, cfg.render.model_dump(mode="json")))
 
 
+# With NFOR-style training references, these settings shape only validation and test references.
+EVALUATION_REFERENCE_FIELDS = ("rel_mse_threshold", "max_spp", "probe_resolution", "input_fraction")
+
+
+def training_fingerprint(cfg: DatasetConfig) -> str:
+    """Hash of the render settings training items depend on: :func:`render_fingerprint`'s, less
+    the fields that shape only validation and test references (with ``reference.kind`` ``nfor``), so a
+    model card still describes its training data after its evaluation references change."""
+    dump = _fingerprinted(cfg.render, cfg.render.model_dump(mode="json"))
+    if cfg.render.reference.kind == "nfor":
+        dump["reference_spp"] = None
+        for name in EVALUATION_REFERENCE_FIELDS:
+            dump["reference"].pop(name, None)
+    return _digest(dump)
+
+
+def training_records(cfg: DatasetConfig) -> list[dict]:
+    """:func:`space_records` less the test counts: per space, what training and selection see."""
+    return [{k: v for k, v in r.items() if k != "test_count"} for r in space_records(cfg)]
+
+
 def space_records(cfg: DatasetConfig) -> list[dict]:
     """Per space, what the store records of it: scene, fingerprint and counts per split."""
     return [{"scene": space_of(cfg, k).scene, "fingerprint": space_fingerprint(space_of(cfg, k)),

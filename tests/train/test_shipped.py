@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.dataset.plan import render_fingerprint, space_records
+from pipeline.dataset.plan import training_fingerprint, training_records
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
@@ -26,9 +26,12 @@ def test_each_shipped_model_matches_its_card(feature_set):
     assert card["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()  # the card describes this file
     assert card["bytes"] == path.stat().st_size < 8e6  # small enough to commit
     assert card["retrain"] == f"mcdp models retrain --feature-set {feature_set}"
-    library = load(REPO / "configs" / "library.yaml")  # trained on today's library, else retrain
-    assert card["data"]["spaces"] == space_records(library.dataset)
-    assert card["data"]["render_fingerprint"] == render_fingerprint(library.dataset)
+    # trained on today's library's training and validation items, else retrain (its test items and
+    # evaluation references may change: they shape only what the model is judged on)
+    library = load(REPO / "configs" / "library.yaml")
+    assert [{k: v for k, v in s.items() if k != "test_count"} for s in card["data"]["spaces"]] == \
+        training_records(library.dataset)
+    assert card["data"]["training_fingerprint"] == training_fingerprint(library.dataset)
     assert card["steps"] > 0 and card["stopped_by"] in ("steps", "early_stopping")
     denoiser = load_denoiser(str(path))
     assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set].buffers
