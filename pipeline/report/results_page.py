@@ -70,7 +70,7 @@ def results_markdown(results_dir: str | Path, notes: str | None = None) -> str:
                   "4 of the held-out scene) is not in `docs/results/`: keep it with `mcdp study results --report "
                   "runs/library/report/report.json`.", ""]
     for role, title in (("library", "Library evaluation (configs/library.yaml)"),
-                        ("quickstart", "`make demo`: the library model fine-tuned on the quickstart scene")):
+                        ("quickstart", "`make demo`: OIDN's network fine-tuned on the quickstart scene")):
         if role in have:
             lines += _evaluation(_report(have[role]), title, have[role].name)
     library = Rows(_report(have["library"])) if "library" in have else None

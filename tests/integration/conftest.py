@@ -154,7 +154,7 @@ def prefect_server(tmp_path_factory) -> Iterator[Server]:
 
 def served_config(work_dir: Path, name: str = "served"):
     """The shipped quickstart as these tests serve it: `tiny_config`'s sizes (32x32, 5 items),
-    but the quickstart's own training block (fine-tuning models/library-full.pt, its network and
+    but the quickstart's own training block (fine-tuning OIDN's rt_hdr_alb_nrm network, its
     rates) cut to 4 steps, and a lean evaluation (noisy input and the run's model), so a
     full-pipeline run takes tens of seconds."""
     from schemas.io import load

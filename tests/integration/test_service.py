@@ -84,7 +84,7 @@ def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
             state, message = _final_state(served.server, str(run.id), timeout=600)
             assert state == "COMPLETED", f"{name}: {state} {message}"
     model = read_checkpoint(str(served.work_dir / "served" / "model" / "model.pt"))
-    assert model["config"]["backbone"] == "unet" and model["config"]["kernel_size"] == 11  # library-full's
+    assert model["config"]["oidn_network"] == "rt_hdr_alb_nrm"  # the quickstart's start, kept
     assert (served.work_dir / "served" / "denoised").is_dir() and (served.work_dir / "nightly" / "index.html").is_file()
 
 

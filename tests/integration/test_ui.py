@@ -188,7 +188,7 @@ def test_what_the_training_form_sends_keeps_the_fine_tuned_network(served, brows
         sent = run.parameters["config"]
         assert not set(ARCHITECTURE_FIELDS) & set(sent["training"]), sent["training"]
         config = TrainingRun.model_validate(sent)
-        assert config.training.init_from and warm_start(config.training).cfg.backbone == "unet"
+        assert config.training.init_from and warm_start(config.training).cfg.oidn_network == "rt_hdr_alb_nrm"
 
         async def delete():
             async with get_client() as client:
