@@ -26,8 +26,9 @@ dataset:
       # validation and test items: path traced at 128x128 in two halves until their own estimated
       # relMSE is below 0.3% of the item's 64-spp input relMSE: the best method removes at most ~35x
       # of that error in the library scenes (bathroom), so the reference stays near 10% of the best
-      # method's error, checked per cell by the evaluation ("at floor" where missed). About 2.5 h of
-      # references on 2 CPU cores (up to 32768 spp x 49 items), minutes on a GPU.
+      # method's error, checked per cell by the evaluation ("at floor" where missed). Up to ~15 min per
+      # item on 2 CPU cores at the 32768-spp cap (measured: 64x64 at 32768 spp in 230 s), so up to
+      # ~12 h for the 49 items; minutes on a GPU.
       input_fraction: 0.003
       max_spp: 32768
 patches:

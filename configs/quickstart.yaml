@@ -10,8 +10,9 @@ dataset:
     spp_ladder: [1, 2, 4, 8, 16, 32]   # per half buffer: full estimates at 2..64 spp
     max_depth: 8
     reference:  # training items: NFOR-style (the default)
-      input_fraction: 0.003  # validation and test items: traced in halves until their own error is
-      max_spp: 32768         # 0.3% of the item's 64-spp input error (docs/evaluation.md), about 45 s each
+      input_fraction: 0.008  # validation and test items: traced in halves until their own error is 0.8% of
+      max_spp: 32768         # the item's 64-spp input error; the best methods remove 7-12x of it here, so
+                             # the reference stays under 10% of their error (docs/evaluation.md); ~2 min each
   train_count: 6
   validation_count: 1   # early stopping, best checkpoint, model-size selection
   test_count: 2         # the report's tables and charts

@@ -72,9 +72,8 @@ class ReferenceSettings(StrictModel):
         2, ge=1, le=16, title="NFOR-style references: spp as a multiple of the top rung's full spp (2, the "
                               "thesis's; benchmarks/references.py measures cost and error)")
     input_fraction: Annotated[float | None, Since(3)] = Field(
-        None, gt=0, lt=1, title="Validation/test references: traced at full size in two halves until their "
-                                "estimated relMSE is below this fraction of the item's top-rung input relMSE, or "
-                                "max_spp (null: the probes' rel_mse_threshold)")
+        None, gt=0, lt=1, title="Validation/test references: traced until their relMSE is this fraction of "
+                                "the item's top-rung input relMSE (null: rel_mse_threshold)")
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""

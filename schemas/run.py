@@ -297,7 +297,8 @@ class EvaluationConfig(StrictModel):
                                description="glob patterns of method names (models included), in order; '!' "
                                            "excludes; default: all but NFOR (seconds per 64x64 image on a CPU)")
     models: list[ModelSpec] = Field(default_factory=list,
-                                    description="checkpoints to evaluate; default: the run's model as 'kpcn'")
+                                    description="checkpoints to evaluate; default: the run's model as 'kpcn' (a "
+                                                "fine-tuned OIDN network: 'oidn-tuned')")
     device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="where models run (and are timed)")
     threads: int | None = Field(1, ge=1, description="torch and OIDN CPU threads while evaluating (None: "
                                                    "unchanged); 1 is as fast at evaluation sizes and immune "

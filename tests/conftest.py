@@ -73,7 +73,7 @@ def tiny_config(work_dir: str | Path, name: str = "tiny"):
     cfg.patches.per_item = 8
     # from scratch and small (the quickstart fine-tunes the shipped model: tests/train/test_shipped.py)
     cfg.training = TrainingConfig(kernel_size=5, blocks=2, channels=32, steps=30, batch_size=16, device="auto")
-    cfg.evaluation.timing_repeats = 5
+    cfg.evaluation.timing_size = None  # every method timed on the 32x32 item itself, not a 256x256 tiling
     sweep = cfg.evaluation.model_sweep
     sweep.blocks, sweep.channels, sweep.kernel_sizes, sweep.steps = [1], [4, 8], [3], 10
     return cfg

@@ -45,6 +45,24 @@ def wait_until(check: Callable[[], object], timeout: float, what: str, poll_s: f
     pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
 
 
+def flow_run(server, run_id: str):
+    """The flow run ``run_id`` as the API has it now."""
+    from prefect.client.orchestration import get_client
+
+    async def read():
+        async with get_client() as client:
+            return await client.read_flow_run(run_id)
+
+    return server.call(read)
+
+
+def final_state(server, run_id: str, timeout: float = 60) -> tuple[str, str]:
+    """Wait (polling the API each second) until flow run ``run_id`` ends: (state type, message)."""
+    state = wait_until(lambda: (s := flow_run(server, run_id).state) and s.is_final() and s, timeout,
+                       f"flow run {run_id} to end", poll_s=1)
+    return state.type.value, state.message or ""
+
+
 def _descendants(pid: int) -> list[int]:
     """Every live process below ``pid`` (from /proc), children first."""
     parents: dict[int, int] = {}
@@ -162,7 +180,7 @@ def served_config(work_dir: Path, name: str = "served"):
     cfg = tiny_config(work_dir, name=name)
     cfg.training = load(REPO / "configs" / "quickstart.yaml").training
     cfg.training.steps, cfg.training.validate_every = 4, 2
-    cfg.evaluation.methods = ["noisy", "kpcn"]
+    cfg.evaluation.methods = ["noisy", "oidn-tuned"]
     cfg.evaluation.model_sweep.enabled = False
     cfg.evaluation.held_out_spaces = []
     cfg.evaluation.stability.enabled = False

@@ -10,7 +10,7 @@ import pytest
 
 from tests.conftest import tiny_config
 from tests.flows.store_compare import assert_same_items
-from tests.integration.conftest import MCDP, REPO, ZOMBIE_AFTER_S, wait_until
+from tests.integration.conftest import MCDP, REPO, ZOMBIE_AFTER_S, final_state, flow_run
 
 UUID_RE = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
@@ -23,16 +23,6 @@ def test_serve_registers_every_deployment(served):
     assert sorted(d.split("/")[1] for d in served.deployments) == sorted([
         "generate-dataset", "render-references", "extract-patches", "train", "scheduled-training", "evaluate",
         "nightly-evaluation", "denoise-store", "full-pipeline"])
-
-
-def _flow_run(server, run_id: str):
-    from prefect.client.orchestration import get_client
-
-    async def read():
-        async with get_client() as client:
-            return await client.read_flow_run(run_id)
-
-    return server.call(read)
 
 
 def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, tmp_path):
@@ -48,7 +38,7 @@ def test_submit_wait_runs_to_completed_and_writes_the_store(served, tiny_store, 
     assert_same_items(str(tmp_path / "work" / "cli" / "dataset.zarr"), tiny_store)
     # the run's own time, as the server counts it: not the time since submission (worker pickup,
     # process start), which is what an elapsed-time column showed
-    run = _flow_run(served.server, out["flow_run_id"])
+    run = flow_run(served.server, out["flow_run_id"])
     took = run.total_run_time.total_seconds()
     assert f"generate-dataset: Completed in {duration(took)}" in res.stderr, res.stderr[-2000:]
     assert 0 < took < (run.end_time - run.created).total_seconds()
@@ -81,7 +71,7 @@ def test_every_deployment_runs_with_the_defaults_it_is_registered_with(served):
             return [await run_deployment(lookup(n).full_name, timeout=0) for n in names]
 
         for name, run in zip(wave, served.server.call(create)):
-            state, message = _final_state(served.server, str(run.id), timeout=600)
+            state, message = final_state(served.server, str(run.id), timeout=600)
             assert state == "COMPLETED", f"{name}: {state} {message}"
     model = read_checkpoint(str(served.work_dir / "served" / "model" / "model.pt"))
     assert model["config"]["oidn_network"] == "rt_hdr_alb_nrm"  # the quickstart's start, kept
@@ -138,12 +128,6 @@ def test_cancel_stops_a_running_flow_and_wait_exits_cancelled(served, tmp_path):
     assert _last_json(out)["state"] == "CANCELLED"
 
 
-def _final_state(server, run_id: str, timeout: float = 60) -> tuple[str, str]:
-    state = wait_until(lambda: (s := _flow_run(server, run_id).state) and s.is_final() and s, timeout,
-                       f"flow run {run_id} to end", poll_s=1)
-    return state.type.value, state.message or ""
-
-
 def test_registration_is_idempotent_and_creates_automations_and_locked_pools(served):
     from prefect.client.orchestration import get_client
 
@@ -190,7 +174,7 @@ def test_a_scene_outside_the_scene_roots_is_refused_by_the_worker(served, tmp_pa
     spec.write_text(cfg.model_dump_json())
     res = served.server.mcdp("submit", str(spec), "-d", "generate-dataset", "--wait")
     assert res.returncode == 1, res.stderr[-3000:]
-    state, message = _final_state(served.server, _last_json(res.stdout)["flow_run_id"])
+    state, message = final_state(served.server, _last_json(res.stdout)["flow_run_id"])
     assert state == "FAILED" and "refused by the worker" in message
     assert "config.dataset.spaces.0.space.scene" in message and "built-in scenes" in message, message
     assert not (tmp_path / "work").exists()

@@ -14,7 +14,7 @@ import pytest
 
 from pipeline.store import DatasetStore
 from tests.browser import ARTIFACTS, chromium
-from tests.integration.conftest import wait_until
+from tests.integration.conftest import final_state, wait_until
 
 DEPLOYMENT = "full-pipeline"
 
@@ -69,12 +69,16 @@ def test_ui_run_shows_pipeline_logs_and_the_headline_on_the_parent_run(served, b
     browser.execute_script("arguments[0].click();",  # run with the served defaults
                            dialog.find_element(By.XPATH, ".//button[normalize-space()='Run']"))
     click("//button[normalize-space()='View run']")
+    wait_until(lambda: "/runs/flow-run/" in browser.current_url, 60, "the run's page")
+    run_id = UUID(browser.current_url.rstrip("/").split("/runs/flow-run/")[1].split("?")[0].split("/")[0])
+    run_page = browser.current_url
+    browser.get("about:blank")  # the run page's live graph keeps a core busy in software rendering
+    assert final_state(served.server, str(run_id), timeout=600)[0] == "COMPLETED"
+    browser.get(run_page)
     try:
-        visible("//*[contains(@class, 'state-badge') and contains(@class, 'state--completed')]", 480)
+        visible("//*[contains(@class, 'state-badge') and contains(@class, 'state--completed')]", 60)
     finally:
         browser.save_screenshot(str(ARTIFACTS / "prefect-ui-run.png"))
-    assert "/runs/flow-run/" in browser.current_url
-    run_id = UUID(browser.current_url.rstrip("/").split("/runs/flow-run/")[1].split("?")[0].split("/")[0])
 
     messages, artifacts = _logs_and_artifacts(served.server, run_id)
     (report_line,) = [m for m in messages if m.startswith("report: ")]
@@ -98,7 +102,7 @@ def test_ui_run_shows_pipeline_logs_and_the_headline_on_the_parent_run(served, b
 
 #: The first screen: a 1400 x 1000 px viewport (CSS px).
 SCREEN = (1400, 1000)
-MAX_FORM_PX = 3000
+MAX_FORM_PX = 3100  # 3000 until reference.input_fraction (issue 23) added one field; measured 3006
 
 
 def _form_page(server, browser, deployment: str, field: str, value: str) -> None:
