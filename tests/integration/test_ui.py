@@ -176,19 +176,19 @@ def test_what_the_training_form_sends_keeps_the_fine_tuned_network(served, brows
         async with get_client() as client:  # no worker takes the run: only what it carries matters here
             await client.update_work_pool("mcdp-gpu", WorkPoolUpdate(is_paused=pause))
 
-    async def newest():
-        async with get_client() as client:
-            runs = await client.read_flow_runs(sort="EXPECTED_START_TIME_DESC", limit=1)
-            return runs[0] if runs else None
+    async def runs():
+        async with get_client() as client:  # every run there is: a later expected start says nothing of age
+            return {r.id: r for r in await client.read_flow_runs()}
 
-    before = served.server.call(newest)
+    before = set(served.server.call(runs))
     served.server.call(lambda: pool(True))
     try:
         _form_page(served.server, browser, "train", "Steps", "4")
         browser.execute_script("arguments[0].click();", browser.find_elements(
             "xpath", "//button[normalize-space()='Submit']")[-1])
-        run = wait_until(lambda: (r := served.server.call(newest)) and (before is None or r.id != before.id) and r,
-                         60, "the run the form created")
+        new = wait_until(lambda: [r for i, r in served.server.call(runs).items() if i not in before], 60,
+                         "the run the form created")
+        (run,) = new
         sent = run.parameters["config"]
         assert not set(ARCHITECTURE_FIELDS) & set(sent["training"]), sent["training"]
         config = TrainingRun.model_validate(sent)
