@@ -74,7 +74,9 @@ def load_run_config(path: Path, command: str):
     cfg = load_spec(path)
     if not isinstance(cfg, RunConfig):
         fail(f"{path}: kind: `{command}` needs a run_config (got {cfg.kind})")
-    problems = scene_problems(cfg)
+    from services.run_checks import method_errors
+
+    problems = scene_problems(cfg) + method_errors(cfg)
     if problems:
         fail("\n".join(f"{path}: {p}" for p in problems))
     return cfg

@@ -20,14 +20,23 @@ class Findings:
 
 
 def _methods(cfg: RunConfig, out: Findings) -> None:
-    from pipeline.evaluate.names import RUN_MODEL_NAME, registered_names, select_names
+    from pipeline.evaluate.names import registered_names, run_model_names, select_names
 
-    models = [m.name for m in cfg.evaluation.models] or [RUN_MODEL_NAME]
+    models = [m.name for m in cfg.evaluation.models] or run_model_names(cfg.training.init_from,
+                                                                        cfg.training.oidn_network)
     try:
         chosen = select_names(registered_names(models), cfg.evaluation.methods)
         out.notes.append(f"evaluation.methods: {len(chosen)} methods: {', '.join(chosen)}")
     except ValueError as exc:
         out.errors.append(f"evaluation.methods: {exc}")
+
+
+def method_errors(cfg: RunConfig) -> list[str]:
+    """What stops ``cfg``'s evaluation from choosing its methods (each naming the field), found
+    before any work: a pattern matching no method the run will have."""
+    out = Findings()
+    _methods(cfg, out)
+    return out.errors
 
 
 def _inputs(cfg: RunConfig) -> list[tuple[str, str]]:

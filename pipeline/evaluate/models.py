@@ -12,13 +12,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from pipeline.evaluate.names import RUN_MODEL_NAME
+from pipeline.evaluate.names import OIDN_TUNED_NAME, RUN_MODEL_NAME
 from pipeline.score.method import Buffers, KernelSplit
 from pipeline.train.checkpoint import Denoiser, read_checkpoint
 from pipeline.train.kernels import KernelFilter
 
-#: Method name of the run's own model when it is OIDN's network fine-tuned.
-OIDN_TUNED_NAME = "oidn-tuned"
 #: Tolerances of the check that the hooked kernel application is the model's output.
 RTOL, ATOL = 1e-4, 1e-5
 

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 #: Method name of the run's own model when ``evaluation.models`` is empty.
 RUN_MODEL_NAME = "kpcn"
+#: ... when it is OIDN's network fine-tuned.
+OIDN_TUNED_NAME = "oidn-tuned"
 #: OIDN's qualities and input sets (``pipeline.evaluate.oidn``).
 OIDN_QUALITIES = ("fast", "balanced", "high")
 OIDN_INPUTS = ("color", "aux", "clean")
@@ -65,3 +67,14 @@ def select_names(names: list[str], patterns: list[str]) -> list[str]:
         else:
             raise ValueError(f"method pattern {p!r} matches no method; known methods: {', '.join(names)}")
     return [n for n in names if n in chosen]
+
+
+def run_model_names(init_from: str | None, oidn_network: str | None) -> list[str]:
+    """The names the run's own model may take, read from its training config alone (no
+    checkpoint is opened): ``OIDN_TUNED_NAME`` for OIDN's network (``init_from: oidn:NAME`` or
+    ``oidn_network``), ``RUN_MODEL_NAME`` from scratch, either when it starts from a checkpoint."""
+    from schemas.oidn import oidn_network_of
+
+    if oidn_network or (init_from and oidn_network_of(init_from)):
+        return [OIDN_TUNED_NAME]
+    return [RUN_MODEL_NAME, OIDN_TUNED_NAME] if init_from else [RUN_MODEL_NAME]

@@ -53,3 +53,24 @@ def test_validate_loads_no_model_scene_or_renderer(tmp_path):
             "print(r.exit_code, sorted(m for m in ('torch', 'mitsuba', 'pxr', 'pyoidn') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "2 []"
+
+
+def test_the_run_model_is_named_by_its_family_and_mcdp_run_refuses_a_pattern_it_cannot_match(tmp_path):
+    """A fine-tune of OIDN's network is evaluated as 'oidn-tuned', never 'kpcn': naming the wrong
+    one is refused by `mcdp validate` and by `mcdp run` before anything is rendered."""
+    doc = yaml.safe_load(open(_config(tmp_path, methods=["noisy", "kpcn"])).read())
+    doc["training"]["init_from"] = "oidn:rt_hdr_alb_nrm"
+    doc["work_dir"] = str(tmp_path / "runs")
+    path = tmp_path / "oidn.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    for command in ("validate", "run"):
+        res = CliRunner().invoke(app, [command, str(path)])
+        assert res.exit_code == 2, res.output
+        assert "evaluation.methods: method pattern 'kpcn' matches no method" in res.output
+        assert "oidn-tuned" in res.output
+    assert not (tmp_path / "runs").exists()  # nothing written
+    doc["evaluation"]["methods"] = ["noisy", "oidn-tuned"]
+    path.write_text(yaml.safe_dump(doc))
+    assert CliRunner().invoke(app, ["validate", str(path)]).exit_code == 0
+    res = CliRunner().invoke(app, ["validate", _config(tmp_path, methods=["noisy", "oidn-tuned"])])
+    assert res.exit_code == 0, res.output  # from a checkpoint: either family, known when it is read
