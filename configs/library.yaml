@@ -30,6 +30,9 @@ dataset:
       # item on 2 CPU cores at the 32768-spp cap (measured: 64x64 at 32768 spp in 230 s), so up to
       # ~12 h for the 49 items; minutes on a GPU.
       input_fraction: 0.003
+      # validation items only select checkpoints of one model (their floor is shared by what they
+      # compare): 2% of the input error, about 4096 spp and 2 min each
+      validation_fraction: 0.02
       max_spp: 32768
 patches:
   size: 64

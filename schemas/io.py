@@ -171,13 +171,37 @@ def space_file(ref: str, base: str | Path) -> Path:
     return Path(ref) if Path(ref).is_absolute() else Path(os.path.normpath(Path(base) / ref))
 
 
+EXTENDS = "extends"
+
+
+def _extended(path: str | Path, data: dict[str, Any], chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """``data`` over the config its ``extends`` names (a file in the same folder, so that the
+    relative paths of both resolve alike): each top-level key ``data`` sets replaces the base's
+    whole, the rest is the base's. A base may extend another; a cycle is a SpecError."""
+    if EXTENDS not in data:
+        return data
+    ref, here = data[EXTENDS], Path(path).resolve()
+    if not isinstance(ref, str) or not ref or Path(ref).name != ref:
+        raise SpecError(f"{path}: {EXTENDS}: name a config file in the same folder (e.g. library.yaml), got "
+                        f"{_short(ref)}")
+    base = here.parent / ref
+    if base in (*chain, here):
+        raise SpecError(f"{path}: {EXTENDS}: {ref} extends back to {here.name}; break the cycle")
+    if not base.is_file():
+        raise SpecError(f"{path}: {EXTENDS}: {ref} is not a file beside it (in {here.parent})")
+    merged = _extended(base, load_document(base), (*chain, here))
+    merged.update({k: v for k, v in data.items() if k != EXTENDS})
+    return merged
+
+
 def load(path: str | Path, expect: type[BaseModel] | None = None) -> BaseModel:
-    """Load and validate a spec/config file. Relative paths in it resolve against the file's
+    """Load and validate a spec/config file (over the one its ``extends`` names, if any: each
+    top-level section it sets replaces the base's). Relative paths in it resolve against the file's
     directory: a run config's ``work_dir``; its input files (space paths, a built-in scene's name
     standing for its shipped space; ``training.init_from``, evaluated model paths, held-out
     spaces), kept repository-relative where they lie in the repository (``repo_path`` reads
     them); a space's ``scene`` / ``scene_root``."""
-    model = parse(load_document(path), str(path), expect)
+    model = parse(_extended(path, load_document(path)), str(path), expect)
     if isinstance(model, PerturbationSpace):
         model = model.anchored(Path(path).parent)
     if isinstance(model, RunConfig):

@@ -60,7 +60,8 @@ class ReferenceSettings(StrictModel):
     reference is judged against what it will judge instead: rendered at full size in two
     independent halves, doubling, until the relMSE estimated from those halves is below
     ``input_fraction`` x the item's own top-rung input relMSE (estimated from its halves), or
-    ``max_spp`` (``pipeline.references.judged``)."""
+    ``max_spp`` (``pipeline.references.judged``); ``validation_fraction`` sets a larger fraction
+    for validation items alone (they select checkpoints, not rank methods)."""
 
     kind: Literal["path_traced", "nfor"] = "nfor"
     # titles, not descriptions: one line each in a form
@@ -74,6 +75,17 @@ class ReferenceSettings(StrictModel):
     input_fraction: Annotated[float | None, Since(3)] = Field(
         None, gt=0, lt=1, title="Validation/test references: traced until their relMSE is this fraction of "
                                 "the item's top-rung input relMSE (null: rel_mse_threshold)")
+    validation_fraction: Annotated[float | None, Since(4)] = Field(
+        None, gt=0, lt=1, title="Validation references only: their input_fraction (null: input_fraction's)")
+
+    def judged_fraction(self, split: str) -> float | None:
+        """The input fraction an item of ``split`` is judged to (None: not a judged reference).
+        Validation references rank one model's checkpoints against each other, whose shared floor
+        cancels in the comparison, so they may stop earlier than the test references that rank
+        methods (``validation_fraction``)."""
+        if split == "train" or self.input_fraction is None:
+            return None
+        return self.validation_fraction if split == "validation" and self.validation_fraction else self.input_fraction
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""

@@ -7,10 +7,11 @@ the same names. The output EXR has one ``color`` layer.
 
 ``--model`` may also be an OIDN-family model, run inside OIDN itself (``pipeline.oidn.engine``): a
 ``.tza`` weight file (``mcdp models export``), an OIDN-family checkpoint (``.pt``) or
-``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``,
-layers that no shipped library model can use get OIDN's stock network for them (``oidn:rt_hdr``
-for colour, ``oidn:rt_hdr_alb`` with albedo). Layers a model does not use are ignored with a
-warning. Human output goes to stderr, the last stdout line is one JSON object.
+``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``, the
+shipped fine-tune of OIDN's network for the richest auxiliary layers given runs
+(``models/library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``-alb`` with albedo, ``library-rt-hdr.pt``
+for colour alone; OIDN's stock network where that file is missing). Layers a model does not use
+are ignored with a warning. Human output goes to stderr, the last stdout line is one JSON object.
 
 Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
 the inputs, or more than
@@ -27,8 +28,6 @@ import numpy as np
 import typer
 
 from services.console import fail, say
-
-OIDN_FOR_LAYERS = {("albedo", "normal"): "oidn:rt_hdr_alb_nrm", ("albedo",): "oidn:rt_hdr_alb", (): "oidn:rt_hdr"}
 
 FEATURE_OPTIONS = ("albedo", "normal", "depth", "visibility")
 #: Exit code when the denoised image would hold NaN or infinite values.
@@ -81,33 +80,21 @@ def warn_unused(buffers: dict, used: tuple[str, ...], label: str) -> None:
         say("warning:", "yellow", f"ignoring layers {', '.join(unused)}: {label} uses {', '.join(used)}")
 
 
-def is_oidn_source(model: Path) -> bool:
-    """Whether ``--model`` names an OIDN-family model (``oidn:<network>``, ``.tza``, OIDN checkpoint)."""
-    from pipeline.oidn.checkpoint import is_oidn_checkpoint
-
-    text = str(model)
-    return text.startswith("oidn:") or text.endswith(".tza") or (model.is_file() and is_oidn_checkpoint(model))
-
-
-def default_oidn(buffers: dict) -> Path:
-    """OIDN's stock network for the colour and the auxiliary layers among ``buffers``."""
-    return Path(next(v for k, v in OIDN_FOR_LAYERS.items() if set(k) <= set(buffers)))
-
-
 def denoise_with_oidn(source: Path, buffers: dict, out: Path, color: Path, quality: str, threads: int,
                       clean_aux: bool, max_nonfinite: float) -> None:
     """``mcdp denoise`` with an OIDN-family model, run by OIDN: write ``out``, print the summary."""
     from dataclasses import replace
 
     from pipeline.export.exr import read_exr_attrs
-    from pipeline.oidn.engine import OIDNModelError, load_model
+    from pipeline.oidn.engine import OIDNModelError
     from pipeline.oidn.runtime import QUALITIES
     from pipeline.train.checkpoint import check_buffers
+    from pipeline.train.oidn_export import oidn_model
 
     if quality not in QUALITIES:
         fail(f"--quality: {quality!r}; choose one of {', '.join(QUALITIES)}")
     try:
-        model = load_model(str(source))
+        model = oidn_model(str(source))
     except (OIDNModelError, ValueError, KeyError) as exc:
         fail(f"--model: cannot use {source}: {str(exc).strip(chr(39))}")
     if clean_aux:
@@ -166,8 +153,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def denoise(
-        model: Path | None = typer.Option(None, "--model", help="checkpoint (default: the shipped library model "
-                                                                "for the layers given: models/)"),
+        model: Path | None = typer.Option(None, "--model", help="checkpoint, .tza or oidn:NETWORK (default: the "
+                                                                "shipped OIDN fine-tune for the layers given)"),
         color: Path = typer.Option(..., "--color", help="EXR: a plain RGB(A) render, or the color layer (and "
                                                         "color_var, or every layer: `mcdp export`)"),
         albedo: Path | None = typer.Option(None, "--albedo", help="EXR: a plain RGB albedo AOV, or layers albedo "
@@ -187,23 +174,24 @@ def register(app: typer.Typer) -> None:
         clean_aux: bool = typer.Option(False, "--clean-aux", help="OIDN models: albedo and normal are already "
                                                                   "clean (OIDN's cleanAux): skip the prefilters"),
     ) -> None:
-        """Denoise an image of any resolution with a trained model, tile by tile. Without --model
-        the shipped library model for the layers given is used: every pipeline buffer with
-        variances (`mcdp export` files) -> the full model; colour + albedo + normal (what any
-        renderer writes) -> the albedo_normal model; colour alone (or with albedo) -> OIDN's own
-        network for those layers, run by OIDN. OIDN-family models (.tza, OIDN .pt, oidn:NAME) run
-        inside OIDN at --quality on --threads."""
+        """Denoise an image of any resolution with a trained model. Without --model the shipped
+        fine-tune of OIDN's network for the layers given runs inside OIDN: colour + albedo +
+        normal -> models/library-rt-hdr-alb-nrm.pt; colour + albedo -> library-rt-hdr-alb.pt;
+        colour alone -> library-rt-hdr.pt (OIDN's stock network where the file is missing).
+        OIDN-family models (.tza, OIDN .pt, oidn:NAME) run inside OIDN at --quality on
+        --threads; KPCN checkpoints (e.g. models/library-full.pt, which reads every pipeline
+        buffer with variances) run tile by tile on --device."""
         from pipeline.export.exr import read_exr_attrs
         from pipeline.train.checkpoint import check_buffers, load_denoiser
-        from pipeline.train.shipped import feature_set_for, shipped_model
+        from pipeline.train.oidn_export import is_oidn_model
+        from pipeline.train.shipped import default_model
 
         features = dict(zip(FEATURE_OPTIONS, (albedo, normal, depth, visibility)))
         buffers = gather_buffers(color, features)
         if model is None:
-            feature_set = feature_set_for(buffers)
-            model = shipped_model(feature_set) if feature_set else default_oidn(buffers)
+            model = Path(default_model(buffers))
         check_output(out, {"--color": color, **{f"--{k}": v for k, v in features.items()}, "--model": model})
-        if is_oidn_source(model):
+        if is_oidn_model(model):
             return denoise_with_oidn(model, buffers, out, color, quality, threads, clean_aux, max_nonfinite)
         if not model.is_file():
             fail(f"--model: no such checkpoint: {model}")

@@ -20,6 +20,7 @@ from schemas.features import FEATURE_SETS
 from services.console import err, fail, load_run_config, say
 
 LIBRARY_CONFIG = CONFIGS_DIR / "library.yaml"
+LIBRARY_OIDN_CONFIG = CONFIGS_DIR / "library-oidn.yaml"
 RETRAIN_COMMAND = "mcdp models retrain"
 
 
@@ -27,14 +28,17 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def build_card(model: Path, config_path: Path, training_fp: str, feature_set: str, store: str, patches: str) -> dict:
+def build_card(model: Path, config_path: Path, training_fp: str, feature_set: str, store: str, patches: str,
+               option: str) -> dict:
     """The card of a freshly trained model: its file's SHA-256 and its content digest (checked
     whenever the model is loaded), its training config and summary (steps, how it stopped, best
     validation scores), the data it saw (the store's render fingerprint and spaces, ``training_fp``
     of the config's dataset (``pipeline.dataset.plan.training_fingerprint``), the patch store's
-    items and settings) and the command that retrains it."""
+    items and settings) and the command that retrains it (``mcdp models retrain OPTION``). An
+    OIDN fine-tune's card names its base network and carries the notice of OIDN's weights."""
     import zarr
 
+    from pipeline.oidn.checkpoint import NOTICE
     from pipeline.store import DatasetStore
     from pipeline.train.checkpoint import DIGEST_KEY, read_checkpoint
 
@@ -56,8 +60,40 @@ def build_card(model: Path, config_path: Path, training_fp: str, feature_set: st
                  "resolution": attrs.get("resolution"), "ladder": attrs.get("ladder"),
                  "patches": {"count": patch_attrs.get("count"), "items": len(patch_attrs.get("items") or []),
                              "config": patch_attrs.get("config")}},
-        "retrain": f"{RETRAIN_COMMAND} --feature-set {feature_set}",
+        "retrain": f"{RETRAIN_COMMAND} {option}",
+        **({"oidn": {"base": f"oidn:{ckpt['config']['oidn_network']}", "notice": NOTICE}}
+           if ckpt["config"].get("oidn_network") else {}),
     }
+
+
+def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str, workers: int | None) -> dict:
+    """Train ``cfg`` (a RunConfig) with ``update`` applied to its training section on its
+    dataset's training items (rendered first where missing) and write the model to ``target``
+    with its card (``retrain``: ``mcdp models retrain OPTION``); returns {model, card}."""
+    from pipeline.dataset.plan import training_fingerprint
+    from pipeline.paths import RunPaths
+    from pipeline.train.shipped import write_card
+    from schemas.oidn import OIDN_NETWORKS, oidn_network_of
+    from services.env import configure_prefect
+
+    configure_prefect(RunPaths.of(cfg).prefect_home)
+    from pipeline.flows.pipeline import run_pipeline
+    from pipeline.flows.training import train_model
+
+    data = run_pipeline(cfg, until="patches", workers=workers)
+    label = "-".join(str(v).removeprefix("oidn:") for v in update.values())
+    run = cfg.model_copy(update={"name": f"{cfg.name}-{label}", "training": cfg.training.model_copy(update=update)})
+    model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(model, target)
+    network = oidn_network_of(run.training.init_from)
+    inputs = OIDN_NETWORKS[network].inputs if network else run.training.feature_set
+    card = build_card(target, config_path, training_fingerprint(cfg.dataset), inputs, data["store"], data["patches"],
+                      option)
+    write_card(target, card)
+    say("wrote", "green", f"{target} ({card['bytes'] / 1e6:.1f} MB, {card['steps']} steps, stopped by "
+        f"{card['stopped_by']})")
+    return {"model": str(target), "card": card}
 
 
 def export_oidn(name: str, out: Path) -> dict:
@@ -66,7 +102,8 @@ def export_oidn(name: str, out: Path) -> dict:
     clean-aux model's prefilters) and its Apache-2.0 notice as ``NAME.NOTICE``; returns the summary."""
     from pipeline.core.atomic import write_bytes, write_text
     from pipeline.oidn.checkpoint import NOTICE, OIDNCheckpointError
-    from pipeline.oidn.engine import OIDNModelError, export_blobs, export_files, load_network
+    from pipeline.oidn.engine import OIDNModelError, export_blobs, export_files
+    from pipeline.train.oidn_export import oidn_network
 
     source = name
     if not name.startswith("oidn:") and not Path(name).exists() and (MODELS_DIR / name).exists():
@@ -75,7 +112,7 @@ def export_oidn(name: str, out: Path) -> dict:
         fail(f"NAME: no such model {name!r}: give an OIDN-family checkpoint (.pt), a file in {MODELS_DIR} or "
              "oidn:<network>")
     try:
-        network = load_network(source)
+        network = oidn_network(source)
     except (OIDNCheckpointError, OIDNModelError) as exc:
         fail(f"NAME: cannot export {name}: {exc}")
     files = export_files(network, out)
@@ -135,43 +172,37 @@ def register(app: typer.Typer) -> None:
 
     @group.command("retrain")
     def retrain(
-        feature_set: list[str] = typer.Option(list(FEATURE_SETS), "--feature-set",
-                                              help=f"feature set(s) to retrain ({', '.join(FEATURE_SETS)})"),
-        config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the library dataset"),
+        feature_set: list[str] | None = typer.Option(None, "--feature-set", help=f"KPCN feature set(s) to retrain "
+                                                     f"({', '.join(FEATURE_SETS)})"),
+        oidn: list[str] | None = typer.Option(None, "--oidn", help="OIDN network(s) to fine-tune (shipped: "
+                                              "rt_hdr_alb_nrm, rt_hdr_alb_nrm_small, rt_hdr_alb, rt_hdr)"),
+        config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the KPCN models"),
+        oidn_config: Path = typer.Option(LIBRARY_OIDN_CONFIG, "--oidn-config",
+                                         help="run config of the OIDN fine-tunes (the same dataset)"),
         out: Path = typer.Option(MODELS_DIR, "--out", help="where the checkpoints and cards go"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
     ) -> None:
-        """Render the library dataset (resumes), extract its patches, train one model per feature
-        set with the config's training section, and write each as models/library-*.pt with its
-        card. Minutes on a GPU, about an hour per model on 2 CPU cores."""
-        from pipeline.dataset.plan import training_fingerprint
-        from pipeline.train.shipped import SHIPPED, write_card
+        """Render the library dataset's training and validation items (resumes), extract its
+        patches, then train each model asked for (without options: every shipped one) and write
+        it to models/ with its card: a KPCN model per --feature-set (configs/library.yaml's
+        training section; about an hour each on 2 CPU cores) and a fine-tune of OIDN's network
+        per --oidn (configs/library-oidn.yaml's; minutes). Minutes in all on a GPU."""
+        from pipeline.train.shipped import SHIPPED, SHIPPED_OIDN
 
-        unknown = [fs for fs in feature_set if fs not in SHIPPED]
+        if feature_set is None and oidn is None:
+            feature_set, oidn = list(SHIPPED), list(SHIPPED_OIDN)
+        unknown = [fs for fs in feature_set or [] if fs not in SHIPPED]
         if unknown:
             fail(f"--feature-set: unknown {', '.join(unknown)}; choose from {', '.join(SHIPPED)}")
-        cfg = load_run_config(config, "mcdp models retrain")
-        from pipeline.paths import RunPaths
-        from services.env import configure_prefect
-
-        configure_prefect(RunPaths.of(cfg).prefect_home)
-        from pipeline.flows.pipeline import run_pipeline
-        from pipeline.flows.training import train_model
-
-        data = run_pipeline(cfg, until="patches", workers=workers)
+        unknown = [n for n in oidn or [] if n not in SHIPPED_OIDN]
+        if unknown:
+            fail(f"--oidn: no shipped fine-tune of {', '.join(unknown)}; choose from {', '.join(SHIPPED_OIDN)}")
+        jobs = [(config, {"feature_set": fs}, SHIPPED[fs], f"--feature-set {fs}", fs) for fs in feature_set or []]
+        jobs += [(oidn_config, {"init_from": f"oidn:{n}"}, SHIPPED_OIDN[n], f"--oidn {n}", n) for n in oidn or []]
         written = {}
-        for fs in feature_set:
-            run = cfg.model_copy(update={"name": f"{cfg.name}-{fs}",
-                                         "training": cfg.training.model_copy(update={"feature_set": fs})})
-            model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
-            out.mkdir(parents=True, exist_ok=True)
-            target = out / SHIPPED[fs]
-            shutil.copyfile(model, target)
-            card = build_card(target, config, training_fingerprint(cfg.dataset), fs, data["store"], data["patches"])
-            write_card(target, card)
-            written[fs] = {"model": str(target), "card": card}
-            say("wrote", "green", f"{target} ({card['bytes'] / 1e6:.1f} MB, {card['steps']} steps, stopped by "
-                f"{card['stopped_by']})")
+        for path, update, file, option, key in jobs:
+            written[key] = _retrain_one(load_run_config(path, "mcdp models retrain"), path, update, out / file,
+                                        option, workers)
         print(json.dumps(written))
 
     group.command("export")(export_command)

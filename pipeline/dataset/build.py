@@ -8,7 +8,7 @@ attempt number and the rejections are recorded with it).
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
 from importlib import metadata
 
 from pipeline.core import progress
@@ -28,7 +28,7 @@ from pipeline.render.pruning import sample_valid_perturbation
 from pipeline.render.scene import RENDER_LOCK, render_scene
 from pipeline.store import DatasetStore, StoreError
 from pipeline.store.lock import store_lock
-from schemas.run import SPLITS, DatasetConfig
+from schemas.run import SPLITS, DatasetConfig, Split
 
 #: Runs ``render_item`` for each of the items given, yielding as each one is done (any order).
 ItemRunner = Callable[[str, DatasetConfig, list[PlannedItem]], Iterable[object]]
@@ -142,15 +142,18 @@ def serial(store_path: str, cfg: DatasetConfig, items: list[PlannedItem]) -> Ite
         yield render_item(store_path, cfg, item)
 
 
-def build_dataset(path: str, cfg: DatasetConfig, run: ItemRunner = serial) -> str:
-    """Render every missing item of ``cfg`` into the store at ``path`` with ``run`` (default: one
-    after another here; the generate-dataset flow passes Prefect tasks); resumes. Emits
-    ``render`` progress events. Holds the store's writer lock throughout: a second build of
-    the same store at the same time is refused (StoreError naming the holder)."""
+def build_dataset(path: str, cfg: DatasetConfig, run: ItemRunner = serial,
+                  splits: Collection[Split] = SPLITS) -> str:
+    """Render every missing item of ``cfg`` in ``splits`` (default: all) into the store at
+    ``path`` with ``run`` (default: one after another here; the generate-dataset flow passes
+    Prefect tasks); resumes, and a later build with more splits renders only what is missing.
+    Emits ``render`` progress events over the items of ``splits``. Holds the store's writer
+    lock throughout: a second build of the same store at the same time is refused (StoreError
+    naming the holder)."""
     with store_lock(path):
         store = open_store(path, cfg)
-        todo = missing_items(store, cfg)
-        total = len(plan_items(cfg))
+        todo = [item for item in missing_items(store, cfg) if item.split in splits]
+        total = sum(item.split in splits for item in plan_items(cfg))
         done = total - len(todo)
         progress.emit("render", done, total)
         for _ in run(path, cfg, todo):

@@ -65,7 +65,8 @@ def render_fingerprint(cfg: DatasetConfig) -> str:
 
 
 # With NFOR-style training references, these settings shape only validation and test references.
-EVALUATION_REFERENCE_FIELDS = ("rel_mse_threshold", "max_spp", "probe_resolution", "input_fraction")
+EVALUATION_REFERENCE_FIELDS = ("rel_mse_threshold", "max_spp", "probe_resolution", "input_fraction",
+                              "validation_fraction")
 
 
 def training_fingerprint(cfg: DatasetConfig) -> str:

@@ -19,7 +19,7 @@ from pipeline.dataset import workers as render_workers
 from pipeline.flows.scaling import dask_address, gpu_placement, gpu_slot, is_cuda, task_runner
 from pipeline.paths import RunPaths
 from schemas.io import REPO, load, space_file
-from schemas.run import DatasetConfig, DatasetRun
+from schemas.run import SPLITS, DatasetConfig, DatasetRun, Split
 from schemas.spec import PerturbationSpace
 
 #: Render tasks in flight on a Dask cluster (its workers pull them as they free up).
@@ -59,19 +59,22 @@ def _windowed(window: int, gpu: bool, kind: str):
 
 
 @flow(name="generate-dataset", log_prints=True, task_runner=task_runner())
-def generate_dataset(config: DatasetRun, store_path: str | None = None, workers: int | None = None) -> str:
-    """Render every missing item of ``config.dataset`` into the store (default
-    WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
-    ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask cluster);
-    returns its path."""
-    return render_store(store_path or RunPaths.of(config).store, _loaded(config.dataset), "item", workers)
+def generate_dataset(config: DatasetRun, store_path: str | None = None, workers: int | None = None,
+                     splits: list[Split] | None = None) -> str:
+    """Render every missing item of ``config.dataset`` in ``splits`` (default: all) into the
+    store (default WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes
+    (default: ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask
+    cluster); returns its path."""
+    return render_store(store_path or RunPaths.of(config).store, _loaded(config.dataset), "item", workers,
+                        tuple(splits or SPLITS))
 
 
-def render_store(path: str, cfg: DatasetConfig, kind: str = "item", workers: int | None = None) -> str:
-    """Render every missing item of ``cfg`` into the store at ``path`` as ``render-KIND-N``
-    tasks (the step ``render`` of ``pipeline.flows.compose``), on ``workers`` local processes
-    (as ``generate_dataset``); returns the path."""
+def render_store(path: str, cfg: DatasetConfig, kind: str = "item", workers: int | None = None,
+                 splits: tuple[Split, ...] = SPLITS) -> str:
+    """Render every missing item of ``cfg`` in ``splits`` into the store at ``path`` as
+    ``render-KIND-N`` tasks (the step ``render`` of ``pipeline.flows.compose``), on ``workers``
+    local processes (as ``generate_dataset``); returns the path."""
     gpu = is_cuda(str(open_store(path, cfg).attrs["variant"]))
     local = 1 if gpu or dask_address() else (workers or render_workers.default_workers())
     with render_workers.local_workers(local) as window:
-        return build_dataset(path, cfg, _windowed(DASK_WINDOW if dask_address() else window, gpu, kind))
+        return build_dataset(path, cfg, _windowed(DASK_WINDOW if dask_address() else window, gpu, kind), splits)

@@ -1,5 +1,6 @@
 """Flow ``run-pipeline``: generate-dataset -> extract-patches -> train-model -> evaluate-model,
-or the stages up to ``until``."""
+or the stages up to ``until``: up to ``patches`` or ``train`` only the training and validation
+items are rendered (the test items and their references are rendered by a run that evaluates)."""
 from __future__ import annotations
 
 import logging
@@ -16,6 +17,8 @@ from schemas.run import RunConfig
 
 Stage = Literal["dataset", "patches", "train", "evaluate"]
 STAGES: tuple[Stage, ...] = ("dataset", "patches", "train", "evaluate")
+#: What patches and training read: the training items, and the validation items that select checkpoints.
+TRAINING_SPLITS = ("train", "validation")
 log = logging.getLogger(__name__)
 
 
@@ -26,7 +29,8 @@ def run_pipeline(config: RunConfig, until: Stage = "evaluate", workers: int | No
     {store, patches, model, report_html, report_json} of the stages run. The evaluation's
     artifacts (headline, results, report link) are published on this run too."""
     last = STAGES.index(until)
-    out = {"store": generate_dataset(config, workers=workers)}
+    splits = list(TRAINING_SPLITS) if until in ("patches", "train") else None
+    out = {"store": generate_dataset(config, workers=workers, splits=splits)}
     log.info("dataset: %s", out["store"])
     if last >= 1:
         out["patches"] = extract_patches(config, store_path=out["store"])

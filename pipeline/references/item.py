@@ -19,7 +19,7 @@ def inline_reference_spp(render: RenderSettings, split: str) -> int:
     and launch more), else 0."""
     settings = render.reference
     if (split == "train" and settings.kind == "nfor") or settings.rel_mse_threshold is not None or \
-            (split != "train" and settings.input_fraction is not None):
+            settings.judged_fraction(split) is not None:
         return 0
     fits = fits_one_launch(render.width, render.height, list(render.spp_ladder), render.reference_spp)
     return render.reference_spp if fits else 0
@@ -36,18 +36,19 @@ def render_item_reference(scene, space: PerturbationSpace, render: RenderSetting
 
     Training items with ``render.reference.kind == 'nfor'``: ``nfor_reference`` with halves of
     ``nfor_spp_factor`` x the top rung.
-    Validation and test items with ``input_fraction`` set: ``judged_reference`` against
-    ``top_halves``, the item's top-rung colour halves ((H, W, 3) each).
+    Validation and test items with ``input_fraction`` set: ``judged_reference`` to their
+    ``judged_fraction`` against ``top_halves``, the item's top-rung colour halves ((H, W, 3) each).
     Otherwise path traced at ``render.reference_spp``, or, with ``rel_mse_threshold`` set, at the
     spp that low-resolution probes find for it (``probe_item``)."""
     settings = render.reference
     if split == "train" and settings.kind == "nfor":
         return nfor_reference(scene, settings.nfor_half_spp(render.spp_ladder), seed)
-    if split != "train" and settings.input_fraction is not None:
+    fraction = settings.judged_fraction(split)
+    if fraction is not None:
         if top_halves is None:
             raise ValueError("reference.input_fraction needs the item's top-rung halves (top_halves)")
         top = render.spp_ladder[-1]
-        return judged_reference(scene, top_halves, settings.input_fraction, settings.max_spp,
+        return judged_reference(scene, top_halves, fraction, settings.max_spp,
                                 max(2, min(4 * top, settings.max_spp) // 2 * 2), seed)
     attrs: dict = {"kind": "path_traced", "spp": render.reference_spp}
     if inline is not None:

@@ -98,8 +98,8 @@ def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: P
     'nfor'`` get NFOR's fixed spp (``nfor_spp_factor`` x the top rung's full spp; the NFOR time
     measured on the probe, scaled by
     pixels); every other item the adaptive path-traced spp for ``threshold`` / ``max_spp``,
-    doubling from 4x the top rung (with ``reference.input_fraction`` set, ``threshold`` is that
-    fraction of the probe's own top-rung relMSE, as ``pipeline.references.judged`` renders it)."""
+    doubling from 4x the top rung (with ``reference.input_fraction`` set, ``threshold`` is the split's
+    ``judged_fraction`` of the probe's own top-rung relMSE, as ``pipeline.references.judged`` renders it)."""
     t0 = time.perf_counter()
     scene = render_scene(space, probe_settings(render, probe_resolution)).scene
     apply_perturbation(scene, perturbation)
@@ -117,7 +117,7 @@ def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: P
         return ReferencePlan(item, split, "nfor", 2 * half, estimate_rel_mse(a["color"], b["color"]), True, samples,
                              probe.render_seconds(samples) + nfor_seconds, probe.render_seconds(2 * top * pixels),
                              time.perf_counter() - t0)
-    fraction = render.reference.input_fraction
+    fraction = render.reference.judged_fraction(split)
     if fraction is not None:  # judged references: the threshold is a fraction of the top rung's error
         threshold = fraction * estimate_rel_mse(*probe.colour_halves(2 * top))
     found = adaptive_spp(probe.colour_halves, threshold, max_spp, max(2, min(4 * top, max_spp) // 2 * 2))

@@ -25,10 +25,6 @@ from schemas.oidn import OIDN_NETWORKS
 #: Pixels an output pixel reads at most (rounded up), over the three sizes: four poolings and
 #: two to three convs per level (OIDN's receptive field is below 2 x 128 + 1).
 RADIUS = 128
-#: The Apache-2.0 notice every model derived from OIDN's weights carries.
-NOTICE = ("Derived from the trained weights of Intel Open Image Denoise (Copyright 2018-2024 Intel Corporation), "
-          "licensed under the Apache License, Version 2.0 (http://www.apache.org/licenses/LICENSE-2.0); "
-          "fine-tuned by mc-denoise-pipeline")
 
 
 class OidnNet(nn.Module):
@@ -62,3 +58,4 @@ class OidnNet(nn.Module):
         scale = b["exposure"][:, 0, 0, 0] if "exposure" in b else autoexposure(color)
         x = encode(color, PU, scale, b.get("albedo"), b.get("normal"))
         return decode(self.unet(x), PU, scale, tuple(color.shape[-2:]))
+

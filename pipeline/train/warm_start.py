@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import torch
 
+from pipeline.oidn.checkpoint import NOTICE
 from pipeline.train.checkpoint import CheckpointError, read_checkpoint
-from pipeline.train.oidn_net import NOTICE, OidnNet
+from pipeline.train.oidn_net import OidnNet
 from schemas.io import repo_path
 from schemas.oidn import OIDN_NETWORKS, oidn_network_of
 from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig

@@ -34,3 +34,13 @@ def test_adaptive_references_record_their_spp_and_estimate(tmp_path):
         ref = store.item_attrs(i)["reference"]
         assert ref["kind"] == "path_traced" and 16 <= ref["spp"] <= 512
         assert ref["converged"] == (ref["rel_mse_estimate"] <= 0.05)
+
+
+def test_validation_references_stop_at_their_own_fraction_of_the_input_error(tmp_path):
+    cfg = _tiny(tmp_path, input_fraction=0.02, validation_fraction=0.3, max_spp=4096)
+    cfg.spaces[0].test_count = 1
+    store = DatasetStore(build_dataset(str(tmp_path / "judged.zarr"), cfg))
+    (val,), (test,) = store.complete_items("validation"), store.complete_items("test")
+    v, t = store.item_attrs(val)["reference"], store.item_attrs(test)["reference"]
+    assert v["input_fraction"] == 0.3 and t["input_fraction"] == 0.02
+    assert v["spp"] < t["spp"]  # a looser target stops sooner

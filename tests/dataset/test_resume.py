@@ -10,7 +10,7 @@ import zarr
 
 from pipeline.dataset import build_dataset, missing_items
 from pipeline.store import DatasetStore, StoreError
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_config
 
 VOLATILE = {"timings_s"}
 
@@ -69,3 +69,15 @@ def test_nothing_is_rerendered_when_complete(tiny_run_config, tiny_store, monkey
     before = _contents(tiny_store)
     build_dataset(tiny_store, tiny_run_config.dataset)
     assert renders == [] and _contents(tiny_store) == before
+
+
+def test_a_build_of_some_splits_renders_only_those_and_a_later_one_the_rest(tmp_path):
+    cfg = tiny_config(tmp_path).dataset
+    path = str(tmp_path / "splits.zarr")
+    build_dataset(path, cfg, splits=("train", "validation"))
+    store = DatasetStore(path)
+    assert store.complete_items("test") == [] and len(store.complete_items("train")) == 3
+    first = {i: store.item_attrs(i)["timings_s"] for i in store.complete_items()}
+    build_dataset(path, cfg)
+    assert len(store.complete_items("test")) == 1
+    assert {i: store.item_attrs(i)["timings_s"] for i in first} == first  # nothing rendered twice

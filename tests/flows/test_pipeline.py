@@ -165,3 +165,29 @@ def test_models_retrain_writes_the_checkpoints_and_their_cards(e2e, tmp_path):
     assert card["data"]["render_fingerprint"] == DatasetStore(out["store"]).attrs["fingerprint"]
     assert card["data"]["patches"]["count"] > 0 and card["validation"]["relmse"] > 0
     assert card["retrain"] == "mcdp models retrain --feature-set albedo_normal"
+    assert "oidn" not in card
+
+
+def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_path):
+    from pipeline.train.checkpoint import read_checkpoint
+    from services.cli import app
+
+    cfg, out = e2e
+    spec = tmp_path / "library-oidn.json"
+    spec.write_text(cfg.model_copy(update={"training": cfg.training.model_copy(
+        update={"init_from": "oidn:rt_hdr_alb_nrm", "steps": 4, "batch_size": 4, "validate_every": 2})}
+    ).model_dump_json())
+    res = CliRunner().invoke(app, ["models", "retrain", "--oidn-config", str(spec), "--out", str(tmp_path / "models"),
+                                   "--oidn", "rt_hdr"])
+    assert res.exit_code == 0, res.output
+    model = tmp_path / "models" / "library-rt-hdr.pt"  # the config's init_from is replaced per network
+    assert json.loads(res.stdout.strip().splitlines()[-1])["rt_hdr"]["model"] == str(model)
+    ckpt = read_checkpoint(str(model))
+    assert ckpt["config"]["oidn_network"] == "rt_hdr" and ckpt["steps"] == 4
+    card = json.loads((tmp_path / "models" / "library-rt-hdr.json").read_text())
+    assert card["feature_set"] == "color" and card["retrain"] == "mcdp models retrain --oidn rt_hdr"
+    assert card["oidn"]["base"] == "oidn:rt_hdr" and "Apache License" in card["oidn"]["notice"]
+    assert card["data"]["render_fingerprint"] == DatasetStore(out["store"]).attrs["fingerprint"]
+    assert card["validation"]["relmse"] > 0
+    res = CliRunner().invoke(app, ["models", "retrain", "--oidn", "rt_hdr_huge"])
+    assert res.exit_code == 2 and "--oidn" in res.output and "rt_hdr_alb_nrm_small" in res.output

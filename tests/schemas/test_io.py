@@ -115,3 +115,31 @@ def test_a_saved_config_outside_the_repository_keeps_finding_the_repository_file
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "library-full.pt").write_bytes(b"mine")
     assert load(saved).training.init_from == str(tmp_path / "models" / "library-full.pt")
+
+
+def test_a_config_extends_another_in_its_folder_section_by_section(tmp_path):
+    (tmp_path / "base.yaml").write_text("kind: run_config\nname: lib\nwork_dir: out\ndataset: {space: kitchen}\n"
+                                        "training: {steps: 7, learning_rate: 0.01}\n")
+    (tmp_path / "tuned.yaml").write_text("extends: base.yaml\ntraining: {steps: 3}\n")
+    cfg = load(tmp_path / "tuned.yaml")
+    assert cfg.name == "lib" and cfg.work_dir == str(tmp_path / "out")  # the same run: the same store
+    assert cfg.training.steps == 3 and cfg.training.learning_rate == 1e-3  # a section is replaced whole
+    assert cfg.dataset.spaces[0].space.scene == "kitchen"
+    shipped = load(REPO / "configs" / "library-oidn.yaml")
+    library = load(REPO / "configs" / "library.yaml")
+    assert shipped.model_dump(exclude={"training"}) == library.model_dump(exclude={"training"})
+    assert shipped.training.init_from.startswith("oidn:")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("extends: ../base.yaml\n", "name a config file in the same folder"),
+    ("extends: missing.yaml\n", "is not a file beside it"),
+    ("extends: loop.yaml\n", "extends back to"),
+    ("extends: [base.yaml]\n", "name a config file in the same folder"),
+])
+def test_a_bad_extends_is_refused_naming_the_field(tmp_path, text, message):
+    (tmp_path / "loop.yaml").write_text("extends: tuned.yaml\n")
+    (tmp_path / "tuned.yaml").write_text(text)
+    with pytest.raises(SpecError, match=message) as err:
+        load(tmp_path / "tuned.yaml")
+    assert "extends" in str(err.value)

@@ -139,38 +139,35 @@ def _plain_rgb(path, image: np.ndarray) -> None:
         f.write(str(path))
 
 
-def test_plain_renders_get_the_shipped_model_their_layers_allow(trained, trained_albedo_normal, held_out, tmp_path,
-                                                                monkeypatch):
-    import shutil
-
+def test_plain_renders_get_the_oidn_model_their_layers_allow(trained_albedo_normal, held_out, tmp_path, monkeypatch):
+    from pipeline.oidn.checkpoint import save_oidn_checkpoint
+    from pipeline.oidn.denoiser import OIDNNetwork
     from pipeline.train import shipped
 
     models = tmp_path / "models"
     models.mkdir()
-    shutil.copy(trained, models / shipped.SHIPPED["full"])
-    shutil.copy(trained_albedo_normal, models / shipped.SHIPPED["albedo_normal"])
-    monkeypatch.setattr(shipped, "MODELS_DIR", models)
+    monkeypatch.setattr(shipped, "MODELS_DIR", models)  # no fine-tune shipped: OIDN's stock networks
     buffers = held_out[1].buffers(8)
     for name in ("color", "albedo", "normal"):
         _plain_rgb(tmp_path / f"{name}.exr", buffers[name])
     args = ["denoise", "--color", str(tmp_path / "color.exr"), "--out", str(tmp_path / "out.exr")]
-    res = runner.invoke(app, args)  # colour alone: OIDN's own colour network, run by OIDN
-    assert res.exit_code == 0, res.output
-    summary = json.loads(res.stdout.strip().splitlines()[-1])
-    assert summary["model"] == "oidn:rt_hdr" and summary["engine"] == "oidn"
     aux = ["--albedo", str(tmp_path / "albedo.exr"), "--normal", str(tmp_path / "normal.exr")]
-    res = runner.invoke(app, [*args, *aux])
-    assert res.exit_code == 0, res.output
-    summary = json.loads(res.stdout.strip().splitlines()[-1])
-    assert summary["feature_set"] == "albedo_normal" and summary["model"].endswith("library-albedo-normal.pt")
-    expected = load_denoiser(trained_albedo_normal).denoise(buffers)
-    np.testing.assert_allclose(read_exr(str(tmp_path / "out.exr"))["color"], expected, rtol=1e-5, atol=1e-5)
+    for extra, network in [([], "rt_hdr"), (aux, "rt_hdr_alb_nrm")]:
+        res = runner.invoke(app, [*args, *extra])
+        assert res.exit_code == 0, res.output
+        summary = json.loads(res.stdout.strip().splitlines()[-1])
+        assert summary["model"] == f"oidn:{network}" and summary["engine"] == "oidn"
+    save_oidn_checkpoint(models / shipped.SHIPPED_OIDN["rt_hdr_alb_nrm"], OIDNNetwork.stock("rt_hdr_alb_nrm"), steps=1)
     full = tmp_path / "full.exr"
     write_exr(str(full), buffers, {"half": "full"})
     res = runner.invoke(app, ["denoise", "--color", str(full), "--out", str(tmp_path / "full_out.exr")])
-    assert res.exit_code == 0 and json.loads(res.stdout.strip().splitlines()[-1])["feature_set"] == "full"
-    res = runner.invoke(app, ["denoise", "--model", trained, *args[1:], *aux])
-    assert res.exit_code == 2 and "color_var" in res.output and "(full)" in res.output
+    assert res.exit_code == 0, res.output  # every pipeline layer: the shipped fine-tune, the rest ignored
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["model"] == str(models / "library-rt-hdr-alb-nrm.pt") and "ignoring layers" in res.stderr
+    res = runner.invoke(app, ["denoise", "--model", trained_albedo_normal, *args[1:], *aux])  # KPCN, when named
+    assert res.exit_code == 0 and json.loads(res.stdout.strip().splitlines()[-1])["feature_set"] == "albedo_normal"
+    expected = load_denoiser(trained_albedo_normal).denoise(buffers)
+    np.testing.assert_allclose(read_exr(str(tmp_path / "out.exr"))["color"], expected, rtol=1e-5, atol=1e-5)
 
 
 def test_an_output_that_is_an_input_is_refused_and_the_input_kept(trained, held_out, tmp_path, monkeypatch):

@@ -6,7 +6,6 @@ import pytest
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.model import DenoisingNet
 from pipeline.train.preprocess import AUX, features, input_buffers
-from pipeline.train.shipped import feature_set_for
 from schemas.features import FEATURE_SETS, feature_layout
 from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig
 from tests.train.helpers import random_buffers
@@ -32,14 +31,6 @@ def test_an_albedo_normal_model_denoises_a_plain_render(trained_albedo_normal, h
     assert out.shape == (32, 40, 3) and np.isfinite(out).all()
     with pytest.raises(ValueError, match="missing input buffers: normal"):
         denoiser.denoise({k: v for k, v in buffers.items() if k != "normal"})
-
-
-def test_the_richest_feature_set_that_fits_the_layers_is_chosen():
-    full = {"color", "color_var", "albedo", "albedo_var", "normal", "normal_var", "depth", "visibility",
-            "visibility_var"}
-    assert feature_set_for(full) == "full"
-    assert feature_set_for({"color", "albedo", "normal", "depth"}) == "albedo_normal"
-    assert feature_set_for({"color", "albedo"}) is None
 
 
 @pytest.mark.parametrize("feature_set", list(FEATURE_SETS))

@@ -12,6 +12,7 @@ from pipeline.patches.extract import extract_store
 from pipeline.score.aggregate import mean
 from pipeline.score.loop import score
 from pipeline.score.method import Method
+from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import read_checkpoint
 from pipeline.train.loop import train
@@ -100,8 +101,28 @@ def test_the_checkpoint_carries_its_origin_and_denoises_through_mcdp_denoise(fin
     args = ["denoise", "--model", model, "--out", str(tmp_path / "out.exr")]
     res = CliRunner().invoke(app, [*args, *(a for n, p in files.items() for a in (f"--{n}", str(p)))])
     assert res.exit_code == 0, res.output
-    np.testing.assert_allclose(read_exr(str(tmp_path / "out.exr"))["color"],
-                               denoiser.denoise({k: buffers[k] for k in files}), rtol=1e-6, atol=1e-6)
+    assert json.loads(res.stdout.strip().splitlines()[-1])["engine"] == "oidn"  # run inside OIDN itself
+    torch_out = denoiser.denoise({k: buffers[k] for k in files})
+    assert relmse(read_exr(str(tmp_path / "out.exr"))["color"], torch_out) <= 1e-5  # OIDN's fp16 weights
+
+
+@pytest.mark.pipeline_data
+def test_the_fine_tune_exports_as_tza_that_oidn_runs_as_torch_does(fine_tuned, tmp_path):
+    from pipeline.oidn.engine import load_model
+    from pipeline.train.checkpoint import load_denoiser
+    from services.cli import app
+
+    store, _, _, model = fine_tuned
+    res = CliRunner().invoke(app, ["models", "export", model, "--format", "tza", "--out", str(tmp_path / "ft.tza")])
+    assert res.exit_code == 0, res.output
+    assert "Apache License" in (tmp_path / "ft.NOTICE").read_text()
+    item = store.read_item(store.complete_items("test")[0])
+    buffers = {k: item.buffers(item.total_spps[1])[k] for k in ("color", "albedo", "normal")}
+    ours = load_model(str(tmp_path / "ft.tza")).denoise(buffers)
+    assert relmse(ours, load_denoiser(model).denoise(buffers)) <= 1e-5
+    from pipeline.evaluate.oidn import oidn_denoise
+
+    assert relmse(ours, oidn_denoise(item.buffers(item.total_spps[1]), "high", "aux")) > 1e-6  # not the stock net
 
 
 def test_an_unknown_network_is_refused_in_one_line_naming_the_valid_ones(tmp_path):

@@ -10,7 +10,7 @@ from pipeline.dataset.plan import training_fingerprint, training_records
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
-from pipeline.train.shipped import SHIPPED, feature_set_for, read_card, shipped_model
+from pipeline.train.shipped import SHIPPED, default_model, read_card, shipped_model, shipped_oidn
 from schemas.features import FEATURE_SETS
 from schemas.io import load, repo_path
 from schemas.run import RunConfig
@@ -37,11 +37,15 @@ def test_each_shipped_model_matches_its_card(feature_set):
     assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set].buffers
 
 
-def test_denoise_picks_the_richest_shipped_model_the_layers_allow():
+def test_denoise_runs_the_shipped_oidn_fine_tune_for_the_richest_layers_given(tmp_path, monkeypatch):
+    from pipeline.train import shipped
+
     full = FEATURE_SETS["full"].buffers
-    assert feature_set_for([*full, "extra"]) == "full"
-    assert feature_set_for([b for b in full if not b.startswith("visibility")]) == "albedo_normal"
-    assert feature_set_for(["color", "color_var"]) is None
+    assert default_model([*full, "extra"]) == str(shipped_oidn("rt_hdr_alb_nrm"))
+    assert default_model(["color", "albedo", "depth"]) == str(shipped_oidn("rt_hdr_alb"))
+    assert default_model(["color", "normal"]) == str(shipped_oidn("rt_hdr"))
+    monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path)  # a checkout without them: OIDN's stock networks
+    assert default_model(["color", "albedo", "normal"]) == "oidn:rt_hdr_alb_nrm"
 
 
 @pytest.mark.parametrize("feature_set", list(SHIPPED))

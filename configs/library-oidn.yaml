@@ -1,0 +1,16 @@
+# OIDN's own networks fine-tuned on the library dataset: the shipped models/library-rt-hdr*.pt.
+# `mcdp models retrain --oidn NETWORK` fine-tunes one (without options: every shipped model) from
+# OIDN's shipped weights. This config extends library.yaml: the same name, so the same store and
+# patches (its training and validation items), and its evaluation; only the training differs.
+kind: run_config
+extends: library.yaml
+training:
+  init_from: oidn:rt_hdr_alb_nrm   # per shipped network: mcdp models retrain --oidn NETWORK
+  loss: l1_msssim                  # OIDN's own loss, on its transferred image
+  learning_rate: 3.0e-5            # Adam, cosine to 0: a fine-tuning rate (docs/oidn-training.md)
+  steps: 1000
+  batch_size: 8
+  validate_every: 100              # step 0 is stock OIDN: best.pt is never worse on validation
+  checkpoint_every: 100
+  device: auto
+  seed: 0
