@@ -261,6 +261,22 @@ class ModelSelectionRow(StrictModel):
     chosen: bool = False
 
 
+class ModelChoiceRow(StrictModel):
+    """One of the report's trained models on one scene (or ``ALL_SCENES``): its validation relMSE
+    (mean over the scene's validation items and total spps; what the rule selects on), its time
+    (seconds per megapixel, median of the report's timing, in the engine that runs it), whether
+    the rule chose it (the fastest model within the tolerance of the scene's best validation
+    relMSE) and its test relMSE (reported, never selected on; None without test items of the
+    scene)."""
+
+    scene: str
+    model: str
+    val_relmse: float
+    s_per_mpx: float = Field(ge=0.0)
+    test_relmse: float | None = None
+    chosen: bool = False
+
+
 class EvaluationReport(StrictModel):
     store: str
     model: str | None = Field(None, description="checkpoint of the run's model (the first of ``models``)")
@@ -279,7 +295,11 @@ class EvaluationReport(StrictModel):
     stress_cases: list[StressCaseInfo] = Field(default_factory=list)
     stability: list[StabilityRow] = Field(default_factory=list)
     selection_tolerance: float | None = Field(None, description="relative tolerance of the model selection")
-    model_selection: list[ModelSelectionRow] = Field(default_factory=list)
+    model_selection: list[ModelSelectionRow] = Field(default_factory=list, description="the learning-speed "
+                                                     "study: from-scratch models of each size, equal steps")
+    choice_tolerance: float | None = Field(None, description="relative tolerance of the choice among trained models")
+    model_choice: list[ModelChoiceRow] = Field(default_factory=list, description="per scene, the fastest trained "
+                                               "model within choice_tolerance of the best on validation items")
     notes: list[str] = Field(default_factory=list, description="what a reader must know (fallbacks taken)")
     failures: list[str] = Field(default_factory=list,
                                 description="every failure, one line each: a method worse than the noisy input "

@@ -11,11 +11,15 @@ import importlib
 from dataclasses import dataclass
 from functools import partial
 
+import numpy as np
+
 from pipeline.evaluate.models import device_name, kernel_split
 from pipeline.evaluate.names import BUILTINS, Builtin, select_names
-from pipeline.score.method import Method
+from pipeline.oidn.engine import OIDNModel
+from pipeline.score.method import Buffers, Method
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
+from pipeline.train.oidn_export import oidn_model
 from schemas.io import repo_path
 from schemas.report import MethodInfo, TrainingSummary
 from schemas.run import ModelSpec
@@ -38,9 +42,12 @@ def builtin_entry(builtin: Builtin, device: str = "cpu", threads: int = 0) -> En
     return Entry(method, MethodInfo(name=builtin.name, family=builtin.family, device=method.device))
 
 
-def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
-    """The checkpoint at ``spec.path`` on ``device``, with its size and compute."""
-    denoiser = load_denoiser(str(repo_path(spec.path)), device)
+def model_entry(spec: ModelSpec, device: str = "cpu", threads: int = 0) -> Entry:
+    """The checkpoint at ``spec.path`` on ``device``, with its size and compute. A fine-tuned
+    OIDN network on the CPU runs inside OIDN itself (its weights handed to OIDN's filter, at
+    quality high on ``threads`` threads: how a renderer would run it, and at OIDN's speed)."""
+    path = str(repo_path(spec.path))
+    denoiser = load_denoiser(path, device)
     cost = model_cost(denoiser.cfg)
     extra = denoiser.extra
     training = TrainingSummary(steps_planned=extra.get("steps_planned"), steps_done=extra.get("steps"),
@@ -49,13 +56,24 @@ def model_entry(spec: ModelSpec, device: str = "cpu") -> Entry:
     device_label = device_name(denoiser.device)
     info = MethodInfo(name=spec.name, family="model", device=device_label, source=spec.path,
                       params=cost.params, flops_per_mpx=cost.flops_per_mpx, training=training)
+    if denoiser.cfg.oidn_network and denoiser.device.type == "cpu":
+        label = f"cpu (in OIDN{f', {threads} threads' if threads else ''})"
+        method = Method(spec.name, partial(_in_oidn, oidn_model(path), threads), device=label)
+        return Entry(method, info.model_copy(update={"device": label}))
     return Entry(Method(spec.name, denoiser.denoise, split=partial(kernel_split, denoiser), device=device_label), info)
+
+
+def _in_oidn(model: OIDNModel, threads: int, buffers: Buffers) -> np.ndarray:
+    """``model`` run by OIDN at quality high on ``buffers`` (its input slots); (H, W, 3) float32."""
+    return model.denoise({slot: buffers[slot] for slot in model.slots}, "high", threads)
 
 
 def available(models: list[ModelSpec], device: str = "cpu", oidn_threads: int = 0) -> list[Entry]:
     """Every method, in report order: the built-in ones (OIDN on ``oidn_threads`` CPU threads,
-    0: OIDN's choice), then the models (models and NFOR on ``device``)."""
-    return [*(builtin_entry(b, device, oidn_threads) for b in BUILTINS), *(model_entry(s, device) for s in models)]
+    0: OIDN's choice), then the models (models and NFOR on ``device``; OIDN fine-tunes on the CPU
+    inside OIDN on ``oidn_threads``)."""
+    return [*(builtin_entry(b, device, oidn_threads) for b in BUILTINS),
+            *(model_entry(s, device, oidn_threads) for s in models)]
 
 
 def select(entries: list[Entry], patterns: list[str]) -> list[Entry]:

@@ -1,7 +1,8 @@
 """The evaluation stage. ``evaluate_store`` only scores: every selected method (noisy input,
 baselines, OIDN, trained models) on the store's test items and the held-out items at every total
-spp, the stability suite, timing at a stated size, and the model-size sweep's checkpoints on
-validation items (selection) and test items (reported); written as an HTML + JSON report. The
+spp, the stability suite, timing at a stated size, the choice among the trained models per scene
+(validation items select, test items are reported) and the learning-speed study's from-scratch
+checkpoints (the same); written as an HTML + JSON report. The
 held-out items and the sweep's checkpoints are made beforehand (``pipeline.flows.compose.evaluate_run``:
 by their own tasks in the evaluate-model flow, or one after another in this process)."""
 from __future__ import annotations
@@ -10,13 +11,14 @@ import numpy as np
 
 from pipeline.core import progress
 from pipeline.evaluate.catalog import Entry, available, select
+from pipeline.evaluate.choice import score_models
 from pipeline.evaluate.heldout import store_dataset
 from pipeline.evaluate.heldout_spaces import seen_scenes
 from pipeline.evaluate.host import host_description, torch_threads
 from pipeline.evaluate.identical import IdenticalOutputs
 from pipeline.evaluate.models import run_model_name
 from pipeline.evaluate.run import evaluate
-from pipeline.evaluate.selection import select_smallest
+from pipeline.evaluate.selection import CHOICE_TOLERANCE, select_fastest, select_smallest
 from pipeline.evaluate.stability import stability_matrix
 from pipeline.evaluate.stress import StressCase, item_case, nearest_spp, stress_cases
 from pipeline.evaluate.sweep import score_sweep
@@ -153,10 +155,12 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
     rows = aggregate(per_item, {(i.held_out, i.scene, i.index): i.noise_floor for i in infos}, timings,
                      noisy=next((n for n, f in family.items() if f == "input"), None),
                      references=[n for n, f in family.items() if f == "oidn"])
-    validation = _items(store, "validation") if sweep else []
+    trained = [e.method for e in entries if e.info.family == "model"]
+    validation = _items(store, "validation") if sweep or len(trained) > 1 else []
     selection = []
     if sweep:
         selection = select_smallest(score_sweep(sweep, validation, test, cfg.trim), cfg.model_sweep.tolerance)
+    choice = select_fastest(score_models(trained, validation, test, timings, cfg.trim)) if len(trained) > 1 else []
     progress.emit("evaluate", 4, len(PHASES))
     if cfg.strip_spp is not None:
         strips = [s for s in strips if s.spp == cfg.strip_spp] or strips
@@ -170,7 +174,8 @@ def _evaluate_store(store_path: str, model_path: str | None, cfg: EvaluationConf
         per_item=per_item, stress_cases=[StressCaseInfo(name=c.name, description=c.description, spp=c.spp)
                                          for c in cases],
         stability=stability, selection_tolerance=cfg.model_sweep.tolerance if selection else None,
-        model_selection=selection, notes=_notes(held, entries))
+        model_selection=selection, choice_tolerance=CHOICE_TOLERANCE if choice else None, model_choice=choice,
+        notes=_notes(held, entries))
     report.failures = failure_lines(report)
     paths = write_report(report, strips, out_dir, cfg.crop_size)
     progress.emit("evaluate", len(PHASES), len(PHASES))

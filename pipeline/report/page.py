@@ -22,6 +22,7 @@ from pipeline.report.charts import (
 from pipeline.report.crops import ERROR_MAP_RANGE, error_map, worst_window
 from pipeline.report.summary import (
     WORSE_MARK,
+    choice_line,
     format_best,
     format_cell,
     format_time,
@@ -286,6 +287,21 @@ def _stability(report: EvaluationReport) -> str:
             f"<table>{head}{body}</table><table>{summary_head}{summary}</table><ul>{notes}</ul>")
 
 
+def _choice(report: EvaluationReport) -> str:
+    if not report.model_choice:
+        return ("<p>Not run: it needs two or more trained models (<code>evaluation.models</code>) and validation "
+                "items.</p>")
+    head = ("<tr><th class=t>scene</th><th class=t>model</th><th>validation relMSE</th><th>s / Mpx</th>"
+            "<th>test relMSE</th><th class=t>chosen</th></tr>")
+    body = "".join(
+        f"<tr><td class=t>{_esc(_scene(r.scene, False))}</td><td class=t>{_esc(r.model)}</td>"
+        f"<td>{r.val_relmse:.4g}</td><td>{r.s_per_mpx:.3g}</td><td>{_num(r.test_relmse, '.4g')}</td>"
+        f"<td class='t{' best' if r.chosen else ''}'>{'chosen' if r.chosen else ''}</td></tr>"
+        for r in report.model_choice)
+    return (f"<p>{_esc(choice_line(report))} Chosen on validation items; the test relMSE is reported only. Time: "
+            f"the report's timing, each model in the engine that runs it.</p><table>{head}{body}</table>")
+
+
 def _selection(report: EvaluationReport) -> str:
     if not report.model_selection:
         return "<p>Not run (enable <code>evaluation.model_sweep</code>).</p>"
@@ -300,8 +316,9 @@ def _selection(report: EvaluationReport) -> str:
         for r in report.model_selection)
     tol = report.selection_tolerance
     rule = f" within {tol:.0%} of the best validation relMSE" if tol is not None else ""
-    return (f"<p>Per scene the smallest model by FLOPs{rule}, chosen on validation items; the test relMSE is "
-            f"reported only.</p><table>{head}{body}</table>")
+    return (f"<p>A learning-speed study, not the choice of a model: models of each size trained from scratch for "
+            f"the same steps; per scene the smallest by FLOPs{rule} on validation items (the test relMSE is reported "
+            f"only). What a scene runs is chosen among trained models above.</p><table>{head}{body}</table>")
 
 
 def _methods(report: EvaluationReport) -> str:
@@ -348,7 +365,8 @@ def render_html(report: EvaluationReport, strips: list[Strip], crop_size: int = 
         f"{ERROR_MAP_RANGE[0]:g} (black) to {ERROR_MAP_RANGE[1]:g} (yellow).</p>"
         f"{''.join(_crops(s, crop_size) for s in strips)}"
         f"<h2>Stability</h2>{_stability(report)}"
-        f"<h2>Model size</h2>{_selection(report)}"
+        f"<h2>Model per scene</h2>{_choice(report)}"
+        f"<h2>Model size (learning-speed study)</h2>{_selection(report)}"
         f"<h2>Methods</h2>{_methods(report)}</body></html>"
     )
 

@@ -152,7 +152,26 @@ def headline_markdown(report: EvaluationReport) -> str:
               f"{WORSE_MARK}: worse than the noisy input. Time: {timed}.", "", stability_line(report)]
     lines += [f"\n**Failure:** {f}" for f in report.failures]
     lines += [f"\n**Note:** {n}" for n in report.notes]
+    if report.model_choice:
+        lines += ["", choice_line(report)]
     chosen = [f"{r.scene}: {r.model}" for r in report.model_selection if r.chosen]
     if chosen:
-        lines += ["", "Model size chosen on validation items, per scene: " + ", ".join(chosen) + "."]
+        lines += ["", "Learning-speed study (from scratch, equal steps), smallest size within tolerance on validation "
+                  "items, per scene: " + ", ".join(chosen) + "."]
     return "\n".join(lines) + "\n"
+
+
+def choice_line(report: EvaluationReport) -> str:
+    """The choice among trained models in one sentence: per scene the model chosen, its
+    validation relMSE and time against the most accurate model's."""
+    parts = []
+    for scene in dict.fromkeys(r.scene for r in report.model_choice):
+        rows = [r for r in report.model_choice if r.scene == scene]
+        pick, best = next(r for r in rows if r.chosen), min(rows, key=lambda r: r.val_relmse)
+        time = pick.s_per_mpx / max(best.s_per_mpx, 1e-12)
+        versus = "" if pick is best else (f" ({pick.val_relmse / best.val_relmse:.2f}x the error, {time:.2f}x the "
+                                          f"time of {best.model})")
+        parts.append(f"{scene}: {pick.model}{versus}")
+    tol = report.choice_tolerance or 0.0
+    return (f"Model per scene (the fastest trained model within {tol:.0%} of the best validation relMSE): "
+            + "; ".join(parts) + ".")

@@ -1,8 +1,8 @@
 import pytest
 
-from pipeline.evaluate.selection import select_smallest
+from pipeline.evaluate.selection import select_fastest, select_smallest
 from pipeline.evaluate.sweep import sweep_configs
-from schemas.report import ModelSelectionRow
+from schemas.report import ModelChoiceRow, ModelSelectionRow
 from schemas.run import ModelSweepConfig, TrainingConfig
 
 
@@ -43,3 +43,15 @@ def test_sweep_grid_keeps_the_base_training_settings():
     for cfg in cfgs.values():
         assert cfg.steps == 7 and cfg.time_budget_s is None and cfg.learning_rate == 5e-4 and cfg.loss == "relmse"
     assert (cfgs["b3-c8-k5"].blocks, cfgs["b3-c8-k5"].channels, cfgs["b3-c8-k5"].kernel_size) == (3, 8, 5)
+
+
+def _choice(scene: str, model: str, seconds: float, err: float) -> ModelChoiceRow:
+    return ModelChoiceRow(scene=scene, model=model, val_relmse=err, s_per_mpx=seconds)
+
+
+def test_the_fastest_trained_model_within_five_percent_of_the_best_is_chosen_per_scene():
+    rows = [_choice("room", "large", 9.0, 0.0100), _choice("room", "default", 2.0, 0.0104),
+            _choice("room", "small", 0.8, 0.0110), _choice("hall", "large", 9.0, 0.0200),
+            _choice("hall", "default", 2.0, 0.0220), _choice("hall", "small", 0.8, 0.0300)]
+    assert _chosen(select_fastest(rows)) == {"room": "default", "hall": "large"}  # 1.04x is in, 1.10x is out
+    assert _chosen(select_fastest(rows, 0.2)) == {"room": "small", "hall": "default"}

@@ -97,8 +97,8 @@ def test_evaluate_store_writes_every_section(store_report):
         r for r in sel if r.model == "b1-c8-k3").flops_per_mpx
 
     page = open(html_path).read()
-    for section in ("Items", "Headline", "Accuracy against speed", "Per item", "Crops", "Stability", "Model size",
-                    "held_out_scene", "(held out)", "error map"):
+    for section in ("Items", "Headline", "Accuracy against speed", "Per item", "Crops", "Stability", "Model per scene",
+                    "Model size", "held_out_scene", "(held out)", "error map"):
         assert section in page
     md = headline_markdown(report)
     assert md.startswith("| spp | noisy |") and "kpcn" in md

@@ -135,3 +135,17 @@ def test_an_unknown_network_is_refused_in_one_line_naming_the_valid_ones(tmp_pat
     message = str(err.value)
     assert "\n" not in message and "training.init_from" in message and "rt_hdr_huge" in message
     assert "oidn:rt_hdr_alb_nrm" in message and "oidn:rt_hdr_calb_cnrm_large" in message
+
+
+@pytest.mark.pipeline_data
+def test_the_evaluation_runs_the_fine_tune_inside_oidn(fine_tuned):
+    from pipeline.evaluate.catalog import model_entry
+    from pipeline.train.checkpoint import load_denoiser
+    from schemas.run import ModelSpec
+
+    store, _, _, model = fine_tuned
+    entry = model_entry(ModelSpec(name="oidn-tuned", path=model), "cpu", threads=2)
+    assert entry.info.device == "cpu (in OIDN, 2 threads)" and entry.info.params > 9e5  # the default U-Net
+    item = store.read_item(store.complete_items("test")[0])
+    buffers = item.buffers(item.total_spps[-1])
+    assert relmse(entry.method.fn(buffers), load_denoiser(model).denoise(buffers)) <= 1e-5
