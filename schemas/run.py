@@ -10,7 +10,7 @@ from pydantic.json_schema import JsonSchemaValue
 
 from schemas.base import StrictModel
 from schemas.features import COLOR_FEATURES, FEATURE_SETS
-from schemas.oidn import OIDN_NETWORKS, oidn_network_of
+from schemas.oidn import TRAINABLE_NETWORKS, oidn_network_of
 from schemas.render import RenderSettings
 from schemas.spec import BuiltinScene, PerturbationSpace
 
@@ -19,6 +19,10 @@ Split = Literal["train", "validation", "test"]
 #: ``validation`` items drive early stopping, the best checkpoint and model-size selection,
 #: ``test`` items are only ever reported on.
 SPLITS: tuple[Split, ...] = ("train", "validation", "test")
+#: What training reads (its items, and the validation items that select checkpoints) and what an
+#: evaluation reads (the validation items that choose among models, the test items it reports).
+TRAINING_SPLITS: tuple[Split, ...] = ("train", "validation")
+EVALUATION_SPLITS: tuple[Split, ...] = ("validation", "test")
 #: Most items one space may contribute per split (a dataset item is minutes of rendering).
 MAX_ITEMS = 10_000
 
@@ -118,8 +122,8 @@ KernelSize = Literal[3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33,
 FeatureSet = Literal[tuple(FEATURE_SETS)]
 #: Colour encodings of the network input (``schemas.features.COLOR_FEATURES``).
 ColorFeatures = Literal[tuple(COLOR_FEATURES)]
-#: OIDN's networks (``schemas.oidn.OIDN_NETWORKS``), the second model family beside KPCN.
-OidnNetworkName = Literal[tuple(OIDN_NETWORKS)]
+#: OIDN's HDR colour networks (``schemas.oidn.TRAINABLE_NETWORKS``), the second model family beside KPCN.
+OidnNetworkName = Literal[tuple(TRAINABLE_NETWORKS)]
 
 
 class _Architecture:

@@ -143,7 +143,8 @@ def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_conf
              out: Path | None = typer.Option(None, "--out",
                                              help="report directory (default: the run's report/)")) -> None:
     """Evaluate every selected method (noisy, baselines, NFOR, OIDN, models) on the store's
-    held-out items through Prefect on the embedded default: HTML + JSON report."""
+    held-out items through Prefect on the embedded default: HTML + JSON report. Without
+    --store the run's store is used, its missing validation and test items rendered first."""
     cfg = load_run_config(config, "mcdp evaluate")
     from pipeline.paths import RunPaths
     from services.env import configure_prefect
@@ -152,9 +153,13 @@ def evaluate(config: Path = typer.Argument(..., help="run config (kind: run_conf
         if path is not None and not path.exists():
             _fail(f"{option}: no such path {path}")
     configure_prefect(RunPaths.of(cfg).prefect_home)
+    from pipeline.flows.dataset import generate_dataset
     from pipeline.flows.evaluation import evaluate_model
+    from schemas.run import EVALUATION_SPLITS
 
     with show_progress(local_prefect=True):
+        if store is None:
+            generate_dataset(cfg, splits=list(EVALUATION_SPLITS))
         outputs = evaluate_model(cfg, model_path=str(model) if model else None,
                                  store_path=str(store) if store else None, out_dir=str(out) if out else None)
     say("done:", "green", f"report at {outputs['report_html']}")

@@ -66,6 +66,15 @@ def build_card(model: Path, config_path: Path, training_fp: str, feature_set: st
     }
 
 
+def shipped_models() -> list[tuple[str, Path, str]]:
+    """(key, path, ``mcdp models retrain`` option) of every shipped model: the KPCN model of each
+    feature set, then the fine-tune of each OIDN network."""
+    from pipeline.train.shipped import SHIPPED, SHIPPED_OIDN, shipped_model, shipped_oidn
+
+    return ([(fs, shipped_model(fs), f"--feature-set {fs}") for fs in SHIPPED]
+            + [(n, shipped_oidn(n), f"--oidn {n}") for n in SHIPPED_OIDN])
+
+
 def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str, workers: int | None) -> dict:
     """Train ``cfg`` (a RunConfig) with ``update`` applied to its training section on its
     dataset's training items (rendered first where missing) and write the model to ``target``
@@ -150,21 +159,21 @@ def register(app: typer.Typer) -> None:
 
     @group.command("list")
     def list_models() -> None:
-        """Show each shipped model: feature set, size, steps, validation relMSE, data, retrain command."""
-        from pipeline.train.shipped import SHIPPED, read_card, shipped_model
+        """Show each shipped model: inputs, size, steps, validation relMSE, data, retrain command."""
+        from pipeline.train.shipped import read_card
 
-        table = Table("model", "feature set", "MB", "steps", "stopped by", "val. relMSE", "trained on", "retrain")
+        table = Table("model", "inputs", "base", "MB", "steps", "stopped by", "val. relMSE", "trained on", "retrain")
         cards = {}
-        for fs in SHIPPED:
-            path = shipped_model(fs)
+        for key, path, option in shipped_models():
             card = read_card(path) if path.is_file() else None
-            cards[fs] = card
+            cards[key] = card
             if card is None:
-                table.add_row(path.name, fs, "-", "missing", "-", "-", "-", f"{RETRAIN_COMMAND} --feature-set {fs}")
+                table.add_row(path.name, key, "-", "-", "missing", "-", "-", "-", f"{RETRAIN_COMMAND} {option}")
                 continue
             val = (card.get("validation") or {}).get("relmse")
             spaces = card["data"].get("spaces") or []
-            table.add_row(path.name, fs, f"{card['bytes'] / 1e6:.1f}", str(card["steps"]), str(card["stopped_by"]),
+            table.add_row(path.name, card["feature_set"], (card.get("oidn") or {}).get("base", "-"),
+                          f"{card['bytes'] / 1e6:.1f}", str(card["steps"]), str(card["stopped_by"]),
                           f"{val:.2e}" if val is not None else "-",
                           f"{len(spaces)} spaces, {card['data']['patches']['count']} patches", card["retrain"])
         err.print(table)

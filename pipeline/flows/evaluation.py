@@ -27,7 +27,7 @@ from pipeline.report.summary import headline_markdown
 from pipeline.train.device import resolve_device
 from pipeline.train.loop import CHECKPOINT_NAME
 from schemas.report import EvaluationReport
-from schemas.run import EvaluationConfig, EvaluationRun, NightlyRun
+from schemas.run import EVALUATION_SPLITS, EvaluationConfig, EvaluationRun, NightlyRun
 
 HISTORY_DIR = "nightly"
 
@@ -68,16 +68,17 @@ def evaluate_model(config: EvaluationRun, model_path: str | None = None, store_p
 
 @flow(name="nightly-evaluation")
 def nightly_evaluation(config: NightlyRun, date: str | None = None) -> dict[str, str]:
-    """Evaluate the newest checkpoint under ``config.work_dir`` on the run's test set (rendered
-    first if missing; the same items every night) and append the night (``date``, default
-    today, UTC) to WORK_DIR/nightly/; returns the report paths and the history index."""
+    """Evaluate the newest checkpoint under ``config.work_dir`` on the run's test set (its
+    validation and test items rendered first where missing; the same items every night) and
+    append the night (``date``, default today, UTC) to WORK_DIR/nightly/; returns the report
+    paths and the history index."""
     model = newest_model(config.work_dir)
     if model is None:
         raise FileNotFoundError(f"no trained model under {config.work_dir!r}/*/model/{CHECKPOINT_NAME}; "
                                 "run the train deployment first")
     day = date or dt.datetime.now(dt.UTC).date().isoformat()
     history = os.path.join(config.work_dir, HISTORY_DIR)
-    store = generate_dataset(config)
+    store = generate_dataset(config, splits=list(EVALUATION_SPLITS))
     out = evaluate_model(config, model_path=model, store_path=store,
                          out_dir=os.path.join(history, "runs", day))
     return {**out, "history_index": append_night(history, out["report_json"], day)}

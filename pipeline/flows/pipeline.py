@@ -13,12 +13,10 @@ from pipeline.flows.evaluation import evaluate_model, publish
 from pipeline.flows.patches import extract_patches
 from pipeline.flows.report_links import publish_link, report_link
 from pipeline.flows.training import train_model
-from schemas.run import RunConfig
+from schemas.run import TRAINING_SPLITS, RunConfig
 
 Stage = Literal["dataset", "patches", "train", "evaluate"]
 STAGES: tuple[Stage, ...] = ("dataset", "patches", "train", "evaluate")
-#: What patches and training read: the training items, and the validation items that select checkpoints.
-TRAINING_SPLITS = ("train", "validation")
 log = logging.getLogger(__name__)
 
 

@@ -19,11 +19,12 @@ from pipeline.oidn.denoiser import OIDNNetwork
 from pipeline.oidn.network import size_of, to_weights
 from pipeline.oidn.runtime import run_filter
 from pipeline.oidn.tza import read_tza, write_tza
-from pipeline.oidn.weights import NETWORKS, SLOTS
+from pipeline.oidn.weights import NETWORKS
+from schemas.oidn import INPUT_SETS
 
 STOCK_PREFIX = "oidn:"
 PREFILTER_SLOTS = ("albedo", "normal")
-_SLOTS_BY_CHANNELS = {3: SLOTS["color"], 6: SLOTS["color_albedo"], 9: SLOTS["color_albedo_normal"]}
+_SLOTS_BY_CHANNELS = {3 * len(INPUT_SETS[s]): INPUT_SETS[s] for s in ("color", "albedo", "albedo_normal")}
 
 
 class OIDNModelError(ValueError):
@@ -66,7 +67,7 @@ def from_network(network: OIDNNetwork, label: str) -> OIDNModel:
     """``network`` (torch) as OIDN runs it, under ``label``."""
     blobs = export_blobs(network)
     spec = network.spec
-    return OIDNModel(label, blobs.pop(""), spec.slots, spec.hdr, spec.inputs == "clean_aux", blobs)
+    return OIDNModel(label, blobs.pop(""), spec.buffers, spec.hdr, spec.clean_aux, blobs)
 
 
 def export_files(network: OIDNNetwork, out: Path) -> list[Path]:

@@ -5,8 +5,8 @@ repository) embeds OIDN's weight files as TZA blobs without their names. Each bl
 its TZA header, sized by its table, and named by
 
 1. shape: input channels and U-Net size (``network.size_of``) narrow it to a few candidates;
-2. output: the stock filter whose settings select the network (``NetworkSpec``: inputs, hdr,
-   cleanAux, quality) runs on a fixed probe image, and so does each candidate blob as user
+2. output: the stock filter whose settings select the network (``schemas.oidn.OidnNetwork``:
+   inputs, hdr, cleanAux, quality) runs on a fixed probe image, and so does each candidate blob as user
    weights; the candidate whose output equals the stock output bit for bit is that network.
 
 The identification is deterministic for a given library file, so it is cached as JSON (name ->
@@ -20,83 +20,35 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 
 from pipeline.core.atomic import write_text
-from pipeline.oidn.network import Size, size_of
+from pipeline.oidn.network import size_of
 from pipeline.oidn.runtime import library_dir, run_filter
 from pipeline.oidn.transfer import NORMAL, PU, SRGB, Transfer
 from pipeline.oidn.tza import TZAError, blob_length, read_tza
+from schemas.oidn import COLOR_SETS, OIDN_NETWORKS, OidnNetwork
 
-InputSet = Literal["color", "color_albedo", "color_albedo_normal", "clean_aux", "albedo", "normal"]
-#: The filter image slots of each input set, in OIDN's channel order.
-SLOTS: dict[str, tuple[str, ...]] = {
-    "color": ("color",), "color_albedo": ("color", "albedo"), "color_albedo_normal": ("color", "albedo", "normal"),
-    "clean_aux": ("color", "albedo", "normal"), "albedo": ("albedo",), "normal": ("normal",)}
 _MAGIC = b"\xd7\x41\x02"
+#: Every network the installed OIDN library ships, by its weight file's name (``schemas.oidn``).
+NETWORKS: dict[str, OidnNetwork] = OIDN_NETWORKS
 
 
-@dataclass(frozen=True)
-class NetworkSpec:
-    """One network OIDN ships: its weight file's ``name`` (e.g. ``rt_hdr_alb_nrm_small``), the
-    ``inputs`` it takes, its U-Net ``size``, whether its colour is HDR, and the ``quality`` at
-    which the stock RT filter with those inputs runs it."""
-
-    name: str
-    inputs: InputSet
-    size: Size
-    hdr: bool
-    quality: str
-
-    @property
-    def slots(self) -> tuple[str, ...]:
-        return SLOTS[self.inputs]
-
-    @property
-    def in_channels(self) -> int:
-        return 3 * len(self.slots)
-
-    @property
-    def transfer(self) -> Transfer:
-        """How the main input is processed (HDR colour: PU; LDR colour, albedo: sRGB; normal: linear)."""
-        if self.inputs == "normal":
-            return NORMAL
-        return PU if self.hdr else SRGB
-
-    @property
-    def flags(self) -> dict[str, bool]:
-        """The RT filter's bool settings that select this network (with ``quality``)."""
-        if self.inputs in ("albedo", "normal"):
-            return {}
-        return {"hdr": self.hdr, "cleanAux": self.inputs == "clean_aux"}
+def transfer_of(spec: OidnNetwork) -> Transfer:
+    """How ``spec``'s main input is processed (HDR colour: PU; LDR colour, albedo: sRGB; normal: linear)."""
+    if spec.inputs == "prefilter_normal":
+        return NORMAL
+    return PU if spec.hdr else SRGB
 
 
-def _family(prefix: str, inputs: InputSet, hdr: bool, sizes: tuple[Size, ...]) -> list[NetworkSpec]:
-    """The sizes of one family; quality fast picks small, high picks large, else default."""
-    quality = {"small": "fast", "large": "high", "default": "balanced" if "large" in sizes else "high"}
-    suffix = {"small": "_small", "default": "", "large": "_large"}
-    return [NetworkSpec(prefix + suffix[s], inputs, s, hdr, quality[s]) for s in sizes]
-
-
-def _registry() -> dict[str, NetworkSpec]:
-    specs = []
-    for dyn, hdr in (("hdr", True), ("ldr", False)):
-        specs += _family(f"rt_{dyn}", "color", hdr, ("small", "default"))
-        specs += _family(f"rt_{dyn}_alb", "color_albedo", hdr, ("small", "default"))
-        specs += _family(f"rt_{dyn}_alb_nrm", "color_albedo_normal", hdr, ("small", "default"))
-        specs += _family(f"rt_{dyn}_calb_cnrm", "clean_aux", hdr, ("small", "default", "large")[:3 if hdr else 2])
-    specs += _family("rt_alb", "albedo", False, ("default", "large"))
-    specs += _family("rt_nrm", "normal", False, ("default", "large"))
-    return {s.name: s for s in specs}
-
-
-#: Every RT network the installed OIDN library ships, by its weight file's name.
-NETWORKS: dict[str, NetworkSpec] = _registry()
+def filter_flags(spec: OidnNetwork) -> dict[str, bool]:
+    """The RT filter's bool settings that select ``spec`` (with its ``quality``)."""
+    if spec.inputs not in COLOR_SETS:
+        return {}
+    return {"hdr": spec.hdr, "cleanAux": spec.clean_aux}
 
 
 def core_library() -> Path:
@@ -140,11 +92,11 @@ def _identify(data: bytes) -> dict[str, tuple[int, int]]:
     shapes = {blob: size_of(read_tza(data[blob[0]:sum(blob)])) for blob in find_blobs(data)}
     probe, found = probe_images(), {}
     for spec in NETWORKS.values():
-        images = {slot: probe[slot] for slot in spec.slots}
-        stock = run_filter(images, spec.quality, 1, **spec.flags)
+        images = {slot: probe[slot] for slot in spec.buffers}
+        flags = filter_flags(spec)
+        stock = run_filter(images, spec.quality, 1, **flags)
         matches = [blob for blob, shape in shapes.items() if shape == (spec.in_channels, spec.size)
-                   and np.array_equal(run_filter(images, spec.quality, 1, data[blob[0]:sum(blob)], **spec.flags),
-                                      stock)]
+                   and np.array_equal(run_filter(images, spec.quality, 1, data[blob[0]:sum(blob)], **flags), stock)]
         if len(matches) != 1:
             raise RuntimeError(f"OIDN network {spec.name}: {len(matches)} blobs of the library reproduce the stock "
                                "filter's output (expected 1); this OIDN build differs from the one pipeline.oidn knows")
