@@ -90,7 +90,7 @@ def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str
     from pipeline.flows.training import train_model
 
     data = run_pipeline(cfg, until="patches", workers=workers)
-    label = "-".join(str(v).removeprefix("oidn:") for v in update.values())
+    label = str(update.get("feature_set") or update["init_from"]).removeprefix("oidn:")
     run = cfg.model_copy(update={"name": f"{cfg.name}-{label}", "training": cfg.training.model_copy(update=update)})
     model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -189,6 +189,7 @@ def register(app: typer.Typer) -> None:
         oidn_config: Path = typer.Option(LIBRARY_OIDN_CONFIG, "--oidn-config",
                                          help="run config of the OIDN fine-tunes (the same dataset)"),
         out: Path = typer.Option(MODELS_DIR, "--out", help="where the checkpoints and cards go"),
+        steps: int | None = typer.Option(None, "--steps", min=1, help="training steps (default: the config's)"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
     ) -> None:
         """Render the library dataset's training and validation items (resumes), extract its
@@ -210,6 +211,8 @@ def register(app: typer.Typer) -> None:
         jobs += [(oidn_config, {"init_from": f"oidn:{n}"}, SHIPPED_OIDN[n], f"--oidn {n}", n) for n in oidn or []]
         written = {}
         for path, update, file, option, key in jobs:
+            if steps is not None:
+                update, option = {**update, "steps": steps}, f"{option} --steps {steps}"
             written[key] = _retrain_one(load_run_config(path, "mcdp models retrain"), path, update, out / file,
                                         option, workers)
         print(json.dumps(written))

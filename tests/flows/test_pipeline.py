@@ -178,14 +178,14 @@ def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_pat
         update={"init_from": "oidn:rt_hdr_alb_nrm", "steps": 4, "batch_size": 4, "validate_every": 2})}
     ).model_dump_json())
     res = CliRunner().invoke(app, ["models", "retrain", "--oidn-config", str(spec), "--out", str(tmp_path / "models"),
-                                   "--oidn", "rt_hdr"])
+                                   "--oidn", "rt_hdr", "--steps", "3"])
     assert res.exit_code == 0, res.output
     model = tmp_path / "models" / "library-rt-hdr.pt"  # the config's init_from is replaced per network
     assert json.loads(res.stdout.strip().splitlines()[-1])["rt_hdr"]["model"] == str(model)
     ckpt = read_checkpoint(str(model))
-    assert ckpt["config"]["oidn_network"] == "rt_hdr" and ckpt["steps"] == 4
+    assert ckpt["config"]["oidn_network"] == "rt_hdr" and ckpt["config"]["steps"] == 3
     card = json.loads((tmp_path / "models" / "library-rt-hdr.json").read_text())
-    assert card["feature_set"] == "color" and card["retrain"] == "mcdp models retrain --oidn rt_hdr"
+    assert card["feature_set"] == "color" and card["retrain"] == "mcdp models retrain --oidn rt_hdr --steps 3"
     assert card["oidn"]["base"] == "oidn:rt_hdr" and "Apache License" in card["oidn"]["notice"]
     assert card["data"]["render_fingerprint"] == DatasetStore(out["store"]).attrs["fingerprint"]
     assert card["validation"]["relmse"] > 0
