@@ -10,9 +10,10 @@ quality='high')``. Both on the CPU with the same threads; one warm-up call each,
 rounds alternating ours and OIDN, medians.
 
 OIDN with user weights, colour + albedo + normal at quality high, in the same alternating rounds:
-``oidn_stock`` (OIDN's rt_hdr_alb_nrm), ``oidn_user`` (that network with every weight perturbed by
-a few percent, exported as TZA: a fine-tuned model; target within 5% of stock), and
-``oidn_user_small`` (rt_hdr_alb_nrm_small perturbed the same way; target <= 0.45x ``oidn_user``).
+``oidn_stock`` (OIDN's rt_hdr_alb_nrm), ``oidn_user`` (the shipped fine-tune
+models/library-rt-hdr-alb-nrm.pt exported as TZA; without it that network with every weight
+perturbed by a few percent; target within 5% of stock), and ``oidn_user_small`` (the shipped
+small fine-tune, else rt_hdr_alb_nrm_small perturbed; target <= 0.45x ``oidn_user``).
 
     .venv/bin/python benchmarks/inference.py [--model CKPT] [--size 512] [--repeats 3] [--quick]
 Last stdout line: {"ratio", "ours_s_per_mpx", "oidn_s_per_mpx", "user_vs_stock", "small_vs_default", ...};
@@ -66,30 +67,37 @@ def _seconds(fns: list[Callable[[], object]], repeats: int) -> list[float]:
     return [statistics.median(ts) for ts in times]
 
 
-def _tuned_blob(name: str) -> bytes:
-    """TZA of OIDN's network ``name`` with every weight scaled by 1 + 3% noise (fixed seed)."""
+def _tuned_blob(name: str) -> tuple[bytes, str]:
+    """(TZA, where from) of a fine-tune of OIDN's network ``name``: the shipped one
+    (``models/library-NAME.pt``), else the stock weights each scaled by 1 + 3% noise (fixed seed)."""
     import torch
 
+    from pipeline.oidn.engine import export_blobs
     from pipeline.oidn.network import from_weights, to_weights
     from pipeline.oidn.tza import write_tza
     from pipeline.oidn.weights import stock_weights
+    from pipeline.train.oidn_export import oidn_network
+    from pipeline.train.shipped import shipped_oidn
 
+    if shipped_oidn(name).is_file():
+        return export_blobs(oidn_network(str(shipped_oidn(name))))[""], shipped_oidn(name).name
     model, gen = from_weights(stock_weights(name)), torch.Generator().manual_seed(0)
     with torch.no_grad():
         for p in model.parameters():
             p.mul_(1 + 0.03 * torch.randn(p.shape, generator=gen))
-    return write_tza(to_weights(model))
+    return write_tza(to_weights(model)), f"{name} perturbed"
 
 
-def _oidn_runs(buffers: dict[str, np.ndarray], threads: int) -> list[Callable[[], object]]:
-    """Stock OIDN, user default weights, user small weights: colour + albedo + normal, quality high."""
+def _oidn_runs(buffers: dict[str, np.ndarray], threads: int) -> tuple[list[Callable[[], object]], list[str]]:
+    """Stock OIDN, user default weights, user small weights: colour + albedo + normal, quality
+    high; and where the user weights came from."""
     from pipeline.oidn.runtime import run_filter
 
     images = {k: buffers[k] for k in ("color", "albedo", "normal")}
-    default, small = _tuned_blob("rt_hdr_alb_nrm"), _tuned_blob("rt_hdr_alb_nrm_small")
+    (default, d_from), (small, s_from) = _tuned_blob("rt_hdr_alb_nrm"), _tuned_blob("rt_hdr_alb_nrm_small")
     return [lambda: run_filter(images, "high", threads, hdr=True),
             lambda: run_filter(images, "high", threads, default, hdr=True),
-            lambda: run_filter(images, "high", threads, small, hdr=True)]
+            lambda: run_filter(images, "high", threads, small, hdr=True)], [d_from, s_from]
 
 
 def main() -> None:
@@ -124,22 +132,24 @@ def main() -> None:
     albedo = np.clip(buffers["albedo"], 0, 1)
     normal = np.clip(buffers["normal"], -1, 1)
     threads = torch.get_num_threads()
+    runs, tuned = _oidn_runs(buffers, threads)
     ours, oidn, stock, user, small = (s / mpx for s in _seconds(
         [lambda: denoiser.denoise(buffers),
-         lambda: pyoidn.denoise(color, albedo=albedo, normal=normal, hdr=True, quality="high"),
-         *_oidn_runs(buffers, threads)], args.repeats))
+         lambda: pyoidn.denoise(color, albedo=albedo, normal=normal, hdr=True, quality="high"), *runs],
+        args.repeats))
     print(f"{args.size}x{args.size} from {source}; torch threads {threads}", file=sys.stderr)
     print(f"ours {ours:.3f} s/Mpx ({args.model or 'default config, untrained'})", file=sys.stderr)
     print(f"oidn {oidn:.3f} s/Mpx (quality high, hdr, albedo + normal)", file=sys.stderr)
     print(f"oidn stock rt_hdr_alb_nrm {stock:.3f} s/Mpx, user weights (default) {user:.3f} s/Mpx "
           f"({user / stock:.3f}x, target <= 1.05x), user weights (small) {small:.3f} s/Mpx "
-          f"({small / user:.3f}x default, target <= 0.45x); {threads} OIDN threads", file=sys.stderr)
+          f"({small / user:.3f}x default, target <= 0.45x); {threads} OIDN threads; user weights: "
+          f"{', '.join(tuned)}", file=sys.stderr)
     print(json.dumps({"ratio": round(ours / oidn, 3), "ours_s_per_mpx": round(ours, 4),
                       "oidn_s_per_mpx": round(oidn, 4), "user_vs_stock": round(user / stock, 3),
                       "small_vs_default": round(small / user, 3), "oidn_stock_s_per_mpx": round(stock, 4),
                       "oidn_user_s_per_mpx": round(user, 4), "oidn_user_small_s_per_mpx": round(small, 4),
                       "size": args.size, "source": source, "model": args.model or "default",
-                      "torch_threads": threads}))
+                      "torch_threads": threads, "user_weights": tuned}))
 
 
 if __name__ == "__main__":
