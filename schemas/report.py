@@ -103,6 +103,8 @@ class MethodInfo(StrictModel):
     flops_per_mpx: float | None = Field(None, ge=0.0)
     same_as: list[str] = Field(default_factory=list)
     training: TrainingSummary | None = Field(None, description="models only: how their training went")
+    stock: str | None = Field(None, description="a fine-tuned OIDN network: the stock OIDN mode that runs the "
+                                                "network it started from (the same network, inputs and speed)")
 
     @property
     def label(self) -> str:

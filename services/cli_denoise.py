@@ -9,8 +9,8 @@ the same names. The output EXR has one ``color`` layer.
 ``.tza`` weight file (``mcdp models export``), an OIDN-family checkpoint (``.pt``) or
 ``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``, the
 shipped fine-tune of OIDN's network for the richest auxiliary layers given runs
-(``models/library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``-alb`` with albedo, ``library-rt-hdr.pt``
-for colour alone; OIDN's stock network where that file is missing). Layers a model does not use
+(``models/library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``library-rt-hdr.pt`` for colour
+alone; OIDN's stock network where no fine-tune is shipped: ``oidn:rt_hdr_alb`` with albedo alone). Layers a model does not use
 are ignored with a warning. Human output goes to stderr, the last stdout line is one JSON object.
 
 Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
@@ -176,8 +176,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Denoise an image of any resolution with a trained model. Without --model the shipped
         fine-tune of OIDN's network for the layers given runs inside OIDN: colour + albedo +
-        normal -> models/library-rt-hdr-alb-nrm.pt; colour + albedo -> library-rt-hdr-alb.pt;
-        colour alone -> library-rt-hdr.pt (OIDN's stock network where the file is missing).
+        normal -> models/library-rt-hdr-alb-nrm.pt; colour alone -> library-rt-hdr.pt; colour +
+        albedo -> OIDN's stock rt_hdr_alb (the stock network wherever no fine-tune is shipped).
         OIDN-family models (.tza, OIDN .pt, oidn:NAME) run inside OIDN at --quality on
         --threads; KPCN checkpoints (e.g. models/library-full.pt, which reads every pipeline
         buffer with variances) run tile by tile on --device."""

@@ -184,7 +184,7 @@ def register(app: typer.Typer) -> None:
         feature_set: list[str] | None = typer.Option(None, "--feature-set", help=f"KPCN feature set(s) to retrain "
                                                      f"({', '.join(FEATURE_SETS)})"),
         oidn: list[str] | None = typer.Option(None, "--oidn", help="OIDN network(s) to fine-tune (shipped: "
-                                              "rt_hdr_alb_nrm, rt_hdr_alb_nrm_small, rt_hdr_alb, rt_hdr)"),
+                                              "rt_hdr_alb_nrm, rt_hdr_alb_nrm_small, rt_hdr)"),
         config: Path = typer.Option(LIBRARY_CONFIG, "--config", help="run config of the KPCN models"),
         oidn_config: Path = typer.Option(LIBRARY_OIDN_CONFIG, "--oidn-config",
                                          help="run config of the OIDN fine-tunes (the same dataset)"),

@@ -14,7 +14,7 @@ from functools import partial
 import numpy as np
 
 from pipeline.evaluate.models import device_name, kernel_split
-from pipeline.evaluate.names import BUILTINS, Builtin, select_names
+from pipeline.evaluate.names import BUILTINS, Builtin, select_names, stock_mode
 from pipeline.oidn.engine import OIDNModel
 from pipeline.score.method import Buffers, Method
 from pipeline.train.checkpoint import load_denoiser
@@ -55,7 +55,8 @@ def model_entry(spec: ModelSpec, device: str = "cpu", threads: int = 0) -> Entry
                                init_from=(extra.get("init_from") or {}).get("path"))
     device_label = device_name(denoiser.device)
     info = MethodInfo(name=spec.name, family="model", device=device_label, source=spec.path,
-                      params=cost.params, flops_per_mpx=cost.flops_per_mpx, training=training)
+                      params=cost.params, flops_per_mpx=cost.flops_per_mpx, training=training,
+                      stock=stock_mode(denoiser.cfg.oidn_network) if denoiser.cfg.oidn_network else None)
     if denoiser.cfg.oidn_network and denoiser.device.type == "cpu":
         label = f"cpu (in OIDN{f', {threads} threads' if threads else ''})"
         method = Method(spec.name, partial(_in_oidn, oidn_model(path), threads), device=label)

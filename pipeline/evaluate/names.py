@@ -33,6 +33,22 @@ def oidn_name(quality: str, inputs: str) -> str:
     return f"oidn-{quality}-{inputs}"
 
 
+#: OIDN input set (``schemas.oidn.INPUT_SETS``) -> the evaluation's input mode that runs it.
+_MODE_OF_INPUTS = {"color": "color", "albedo_normal": "aux", "clean_aux": "clean"}
+
+
+def stock_mode(network: str) -> str | None:
+    """The evaluation's OIDN mode that runs OIDN's stock ``network`` (the quality that picks its
+    size, its input set), e.g. 'oidn-high-aux' for rt_hdr_alb_nrm, 'oidn-fast-aux' for its small
+    size; None where no mode runs it (colour + albedo alone)."""
+    from schemas.oidn import OIDN_NETWORKS
+
+    spec = OIDN_NETWORKS.get(network)
+    if spec is None or not spec.hdr or spec.inputs not in _MODE_OF_INPUTS:
+        return None
+    return oidn_name(spec.quality, _MODE_OF_INPUTS[spec.inputs])
+
+
 #: Every built-in method, in report order: the input, the classical baselines, NFOR, OIDN.
 BUILTINS: tuple[Builtin, ...] = (
     Builtin("noisy", "input", "methods:noisy"),

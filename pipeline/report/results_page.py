@@ -15,7 +15,16 @@ from pathlib import Path
 
 from pipeline.core import atomic
 from pipeline.report.keep import RESULT_FILES
-from pipeline.report.results_tables import ALBEDO_NORMAL, FULL, Rows, scene_table, speed_lines, targets_table
+from pipeline.report.results_tables import (
+    ALBEDO_NORMAL,
+    FULL,
+    Rows,
+    fine_tune_table,
+    fine_tunes,
+    scene_table,
+    speed_lines,
+    targets_table,
+)
 from pipeline.report.study_tables import ablation_table, study_table
 from schemas.report import EvaluationReport
 
@@ -35,13 +44,21 @@ def _report(path: Path) -> EvaluationReport:
 def _evaluation(report: EvaluationReport, title: str, name: str) -> list[str]:
     """A report's sections: targets (library only), failures, every scene's table, speed."""
     rows = Rows(report)
-    models = [m for m in (FULL, ALBEDO_NORMAL) if m in report.models] or list(report.models) or ["kpcn"]
+    models = [m for m in (*fine_tunes(report), FULL, ALBEDO_NORMAL) if m in report.models] or list(report.models) \
+        or ["kpcn"]
     held = sorted({i.scene for i in report.items if i.held_out})
     scenes = sorted({i.scene for i in report.items if not i.held_out})
     lines = [f"## {title}", "", f"From `docs/results/{name}`. Host: {plain(report.host or 'unknown')}; renders "
              f"{report.variant}.", ""]
     if name == RESULT_FILES["library"]:
         lines += ["### Targets", "", *targets_table(rows, scenes, held), ""]
+    pairs = fine_tunes(report)
+    if pairs:
+        pooled_scenes = scenes + (["all"] if len(scenes) > 1 else []) + held
+        lines += ["### OIDN fine-tuned against stock OIDN (the same network, inputs and speed)", "",
+                  "relMSE of each fine-tune over its stock network's on the same items (floor-corrected in "
+                  "brackets); below 1.00 the fine-tune is better. Held-out scenes were never trained on.", "",
+                  *fine_tune_table(rows, pooled_scenes, pairs), ""]
     lines += ["### Failures", "", *([f"- {plain(f)}" for f in report.failures] or ["none"]), ""]
     pooled = ["all"] if len(scenes) > 1 else []
     for scene in scenes + pooled:
@@ -70,6 +87,8 @@ def results_markdown(results_dir: str | Path, notes: str | None = None) -> str:
                   "4 of the held-out scene) is not in `docs/results/`: keep it with `mcdp study results --report "
                   "runs/library/report/report.json`.", ""]
     for role, title in (("library", "Library evaluation (configs/library.yaml)"),
+                        ("library_check", "Library quick check (configs/library-check.yaml: two test items per "
+                                          "scene, references at 4% of the input error)"),
                         ("quickstart", "`make demo`: OIDN's network fine-tuned on the quickstart scene")):
         if role in have:
             lines += _evaluation(_report(have[role]), title, have[role].name)

@@ -160,3 +160,29 @@ def speed_lines(report: EvaluationReport, model: str) -> list[str]:
     for name, role in picks.items():
         lines.append(f"| {name} | {role} | {format_time(first[name])} | {_ratio(ours, first[name].seconds_per_mpx)} |")
     return lines
+
+
+def fine_tunes(report: EvaluationReport) -> dict[str, str]:
+    """Each fine-tuned OIDN network among the report's models -> the stock OIDN mode that runs
+    the network it started from (``MethodInfo.stock``), as the report names it (identical modes
+    merged under their first name)."""
+    named = {alias: m.name for m in report.methods for alias in (m.name, *m.same_as)}
+    return {m.name: named[m.stock] for m in report.methods if m.stock in named}
+
+
+def fine_tune_table(rows: Rows, scenes: list[str], pairs: dict[str, str]) -> list[str]:
+    """Markdown lines: per fine-tuned network and spp, its relMSE over its stock network's (the
+    same network, inputs and speed) on each scene, floor-corrected in brackets; below 1.00 the
+    fine-tune is better."""
+    head = ["model / stock", "spp", *scenes]
+    lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+    for model, stock in pairs.items():
+        for spp in rows.spps:
+            cells = []
+            for scene in scenes:
+                mine, base = rows.get(model, scene, spp), rows.get(stock, scene, spp)
+                cells.append("-" if mine is None or base is None else
+                             f"{_ratio(mine.relmse, base.relmse)} "
+                             f"({_ratio(mine.relmse_corrected, base.relmse_corrected)})")
+            lines.append(f"| {model} / {stock} | {spp} | " + " | ".join(cells) + " |")
+    return lines

@@ -15,9 +15,9 @@ SHIPPED: dict[str, str] = {fs: f"library-{fs.replace('_', '-')}.pt" for fs in FE
 
 
 #: OIDN network -> its shipped fine-tune (``library-NETWORK.pt``, '_' as '-'), the richest inputs
-#: first: colour + albedo + normal in the default and the small size, colour + albedo, colour.
+#: first: colour + albedo + normal in the default and the small size, colour alone.
 SHIPPED_OIDN: dict[str, str] = {n: f"library-{n.replace('_', '-')}.pt"
-                                for n in ("rt_hdr_alb_nrm", "rt_hdr_alb_nrm_small", "rt_hdr_alb", "rt_hdr")}
+                                for n in ("rt_hdr_alb_nrm", "rt_hdr_alb_nrm_small", "rt_hdr")}
 #: Layers -> the OIDN network ``mcdp denoise`` runs for them by default, the richest first.
 OIDN_FOR_LAYERS: dict[tuple[str, ...], str] = {("albedo", "normal"): "rt_hdr_alb_nrm", ("albedo",): "rt_hdr_alb",
                                                (): "rt_hdr"}
@@ -39,8 +39,8 @@ def default_model(layers: Iterable[str]) -> str:
     them (``oidn:NETWORK``) where that fine-tune is not in ``models/``."""
     have = set(layers)
     network = next(n for aux, n in OIDN_FOR_LAYERS.items() if set(aux) <= have)
-    path = shipped_oidn(network)
-    return str(path) if path.is_file() else f"oidn:{network}"
+    path = shipped_oidn(network) if network in SHIPPED_OIDN else None
+    return str(path) if path is not None and path.is_file() else f"oidn:{network}"
 
 
 def card_path(model: Path) -> Path:

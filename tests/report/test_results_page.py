@@ -37,3 +37,25 @@ def test_the_documented_command_keeps_a_report_and_writes_the_page(tmp_path):
     assert "## `make demo`" in out.read_text() and "docs/results/quickstart.json" in out.read_text()
     bad = CliRunner().invoke(app, ["study", "results", "--dir", str(tmp_path), "--report", str(tmp_path / "no.json")])
     assert bad.exit_code == 2 and "--report: no such file" in bad.output
+
+
+def test_fine_tuned_oidn_networks_are_set_against_their_stock_network(tmp_path):
+    from pipeline.report.results_tables import Rows, fine_tune_table, fine_tunes
+    from schemas.report import EvaluationReport
+
+    report = EvaluationReport.model_validate_json((RESULTS / "quickstart.json").read_text())
+    report.methods = [m.model_copy(update={"stock": "oidn-high-aux"}) if m.name == "oidn-tuned" else m
+                      for m in report.methods]
+    pairs = fine_tunes(report)
+    stock = pairs["oidn-tuned"]  # the mode that runs rt_hdr_alb_nrm, under the name the report keeps
+    assert "oidn-high-aux" in [stock, *next(m.same_as for m in report.methods if m.name == stock)]
+    rows = Rows(report)
+    table = fine_tune_table(rows, ["living_room"], pairs)
+    mine, base = rows.get("oidn-tuned", "living_room", 8), rows.get(stock, "living_room", 8)
+    line = next(t for t in table if t.startswith(f"| oidn-tuned / {stock} | 8 |"))
+    assert f"{mine.relmse / base.relmse:.2f} ({mine.relmse_corrected / base.relmse_corrected:.2f})" in line
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "library-check.json").write_text(report.model_dump_json())
+    page = results_markdown(kept)
+    assert "## Library quick check" in page and "OIDN fine-tuned against stock OIDN" in page

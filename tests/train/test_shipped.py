@@ -42,7 +42,7 @@ def test_denoise_runs_the_shipped_oidn_fine_tune_for_the_richest_layers_given(tm
 
     full = FEATURE_SETS["full"].buffers
     assert default_model([*full, "extra"]) == str(shipped_oidn("rt_hdr_alb_nrm"))
-    assert default_model(["color", "albedo", "depth"]) == str(shipped_oidn("rt_hdr_alb"))
+    assert default_model(["color", "albedo", "depth"]) == "oidn:rt_hdr_alb"  # no fine-tune shipped for it
     assert default_model(["color", "normal"]) == str(shipped_oidn("rt_hdr"))
     monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path)  # a checkout without them: OIDN's stock networks
     assert default_model(["color", "albedo", "normal"]) == "oidn:rt_hdr_alb_nrm"
