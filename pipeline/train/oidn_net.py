@@ -56,6 +56,7 @@ class OidnNet(nn.Module):
     def forward(self, b: Mapping[str, torch.Tensor]) -> torch.Tensor:
         color = b["color"]
         scale = b["exposure"][:, 0, 0, 0] if "exposure" in b else autoexposure(color)
-        x = encode(color, PU, scale, b.get("albedo"), b.get("normal"))
+        aux = {name: b[name] if name in self.input_buffers else None for name in ("albedo", "normal")}
+        x = encode(color, PU, scale, aux["albedo"], aux["normal"])
         return decode(self.unet(x), PU, scale, tuple(color.shape[-2:]))
 

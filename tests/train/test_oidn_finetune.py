@@ -149,3 +149,13 @@ def test_the_evaluation_runs_the_fine_tune_inside_oidn(fine_tuned):
     item = store.read_item(store.complete_items("test")[0])
     buffers = item.buffers(item.total_spps[-1])
     assert relmse(entry.method.fn(buffers), load_denoiser(model).denoise(buffers)) <= 1e-5
+
+
+def test_a_network_reads_only_its_own_inputs_whatever_else_the_batch_holds():
+    torch.manual_seed(0)
+    net = OidnNet("rt_hdr")  # colour alone
+    colour = {"color": torch.rand(1, 3, 32, 32)}
+    with torch.no_grad():
+        alone = net(colour)
+        more = net({**colour, "albedo": torch.rand(1, 3, 32, 32), "normal": torch.rand(1, 3, 32, 32)})
+    assert torch.equal(alone, more)
