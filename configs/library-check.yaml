@@ -2,7 +2,8 @@
 # library's own evaluation references take ~12 h: the first two test items of every library
 # scene at 128x128 (the same perturbations as library.yaml's test items 0 and 1: a space numbers
 # its items train, validation, test, and 25 = library.yaml's 24 + 1 come before them), with
-# references traced to 4% of each item's 64-spp input error (~2048 spp) instead of 0.3%. Floors
+# references traced to 4% of each item's 64-spp input error, at most 4096 spp (~2 min each),
+# instead of 0.3% and 32768. Floors
 # are then near the best methods' error: the report marks those cells "at floor", and its
 # floor-corrected relMSE and paired comparisons (fine-tuned against stock, same items) carry
 # the result. `mcdp evaluate configs/library-check.yaml` renders its test items (an evaluation
@@ -24,4 +25,4 @@ dataset:
     height: 128
     spp_ladder: [1, 2, 4, 8, 16, 32]
     max_depth: 8
-    reference: {kind: nfor, nfor_spp_factor: 2, input_fraction: 0.04, validation_fraction: 0.02, max_spp: 32768}
+    reference: {kind: nfor, nfor_spp_factor: 2, input_fraction: 0.04, max_spp: 4096}
