@@ -53,7 +53,10 @@ training:                 # chosen by measurement: docs/results.md (ablation) an
   seed: 0
 evaluation:
   methods: ["*"]
-  models:
+  models:                 # the shipped models; per scene the report chooses the fastest within 5% of the best
+    - {name: library-rt-hdr-alb-nrm, path: ../models/library-rt-hdr-alb-nrm.pt}
+    - {name: library-rt-hdr-alb-nrm-small, path: ../models/library-rt-hdr-alb-nrm-small.pt}
+    - {name: library-rt-hdr, path: ../models/library-rt-hdr.pt}
     - {name: library-full, path: ../models/library-full.pt}
     - {name: library-albedo-normal, path: ../models/library-albedo-normal.pt}
   stability: {enabled: true}

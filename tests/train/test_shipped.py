@@ -10,7 +10,7 @@ from pipeline.dataset.plan import training_fingerprint, training_records
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
-from pipeline.train.shipped import SHIPPED, default_model, read_card, shipped_model, shipped_oidn
+from pipeline.train.shipped import SHIPPED, SHIPPED_OIDN, default_model, read_card, shipped_model, shipped_oidn
 from schemas.features import FEATURE_SETS
 from schemas.io import load, repo_path
 from schemas.run import RunConfig
@@ -35,6 +35,30 @@ def test_each_shipped_model_matches_its_card(feature_set):
     assert card["steps"] > 0 and card["stopped_by"] in ("steps", "early_stopping")
     denoiser = load_denoiser(str(path))
     assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set].buffers
+
+
+@pytest.mark.parametrize("network", list(SHIPPED_OIDN))
+def test_each_shipped_oidn_fine_tune_matches_its_card_and_runs_in_oidn(network, tiny_store):
+    from pipeline.oidn.checkpoint import NOTICE
+    from pipeline.train.checkpoint import read_checkpoint
+    from pipeline.train.oidn_export import oidn_model
+
+    path = shipped_oidn(network)
+    assert path.is_file(), f"{path} missing: retrain it with `mcdp models retrain --oidn {network}`"
+    card = read_card(path)
+    assert card["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest() and card["bytes"] < 8e6
+    assert card["retrain"].startswith(f"mcdp models retrain --oidn {network}")
+    assert card["oidn"] == {"base": f"oidn:{network}", "notice": NOTICE}
+    library = load(REPO / "configs" / "library.yaml")
+    assert card["data"]["training_fingerprint"] == training_fingerprint(library.dataset)
+    assert card["steps"] >= 0 and card["validation"]["relmse"] > 0
+    assert read_checkpoint(str(path))["config"]["oidn_network"] == network
+    store = DatasetStore(tiny_store)
+    item = store.read_item(store.complete_items("test")[0])
+    buffers = item.buffers(4)
+    model = oidn_model(str(path))
+    out = model.denoise({k: buffers[k] for k in model.slots})
+    assert relmse(out, item.reference) < 0.5 * relmse(buffers["color"], item.reference)
 
 
 def test_denoise_runs_the_shipped_oidn_fine_tune_for_the_richest_layers_given(tmp_path, monkeypatch):
