@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from prefect import flow, task
 from prefect.futures import PrefectFuture, as_completed
 
+from pipeline.core.errors import input_error_line
 from pipeline.dataset import PlannedItem, build_dataset, open_store
 from pipeline.dataset import workers as render_workers
 from pipeline.flows.scaling import dask_address, gpu_placement, gpu_slot, is_cuda, task_runner
@@ -26,7 +27,19 @@ from schemas.spec import PerturbationSpace
 DASK_WINDOW = 64
 
 
-@task(retries=2, retry_delay_seconds=1, task_run_name="render-{kind}-{item.index}")
+def retry_unless_input_error(task, task_run, state) -> bool:
+    """Retry a failed render (a worker that died, a passing fault) unless it failed on input the
+    user must fix (``pipeline.core.errors``): that fails again, and its one line should reach
+    the run at once."""
+    try:
+        state.result()
+    except Exception as exc:  # noqa: BLE001 - the render's own failure, whatever it is
+        return input_error_line(exc) is None
+    return True
+
+
+@task(retries=2, retry_delay_seconds=1, retry_condition_fn=retry_unless_input_error,
+      task_run_name="render-{kind}-{item.index}")
 def render_item_task(store_path: str, cfg: DatasetConfig, item: PlannedItem, gpu: bool = False,
                      kind: str = "item") -> int:
     with gpu_slot(gpu):

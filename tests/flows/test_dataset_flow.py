@@ -52,3 +52,21 @@ def test_a_worker_process_loads_scenes_with_exr_textures():
             "build_scene(load_scene('reading_room'), 8, 8, {'type': 'path'}); print('built')")
     done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=180)
     assert done.returncode == 0 and "built" in done.stdout, done.stderr[-2000:]
+
+
+def test_a_render_failing_on_input_is_not_retried_and_any_other_failure_is(prefect_harness, tmp_path, monkeypatch):
+    from pipeline.dataset import workers
+    from pipeline.flows.dataset import generate_dataset
+    from schemas.io import SpecError
+
+    for error, attempts in ((SpecError("scene: no such file; restore it"), 1), (RuntimeError("worker died"), 3)):
+        calls = []
+
+        def failing(store, cfg, item, error=error, calls=calls):
+            calls.append(item.index)
+            raise error
+
+        monkeypatch.setattr(workers, "render", failing)
+        state = generate_dataset(tiny_config(tmp_path), store_path=str(tmp_path / f"{attempts}.zarr"), workers=1,
+                                 return_state=True)
+        assert state.is_failed() and calls == [0] * attempts, (error, calls)
