@@ -10,8 +10,9 @@ the same names. The output EXR has one ``color`` layer.
 ``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``, the
 shipped fine-tune of OIDN's network for the richest auxiliary layers given runs
 (``models/library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``library-rt-hdr.pt`` for colour
-alone; OIDN's stock network where no fine-tune is shipped: ``oidn:rt_hdr_alb`` with albedo alone). Layers a model does not use
-are ignored with a warning. Human output goes to stderr, the last stdout line is one JSON object.
+alone; OIDN's stock network where no fine-tune is shipped: ``oidn:rt_hdr_alb`` with albedo
+alone). Layers a model does not use are ignored with a warning. Human output goes to stderr,
+the last stdout line is one JSON object.
 
 Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
 the inputs, or more than

@@ -55,6 +55,7 @@ def build_card(model: Path, config_path: Path, training_fp: str, feature_set: st
         "steps_planned": extra.get("steps_planned"), "stopped_by": extra.get("stopped_by"),
         "train_s": extra.get("total_s"), "device": extra.get("device"), "host": platform.node(),
         "validation": extra.get("validation") or extra.get("best"),
+        "validation_items": DatasetStore(store).complete_items("validation"),
         "data": {"render_fingerprint": attrs.get("fingerprint"), "spaces": attrs.get("spaces"),
                  "training_fingerprint": training_fp,
                  "resolution": attrs.get("resolution"), "ladder": attrs.get("ladder"),
@@ -75,10 +76,12 @@ def shipped_models() -> list[tuple[str, Path, str]]:
             + [(n, shipped_oidn(n), f"--oidn {n}") for n in SHIPPED_OIDN])
 
 
-def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str, workers: int | None) -> dict:
+def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str, workers: int | None,
+                 render: bool = True) -> dict:
     """Train ``cfg`` (a RunConfig) with ``update`` applied to its training section on its
-    dataset's training items (rendered first where missing) and write the model to ``target``
-    with its card (``retrain``: ``mcdp models retrain OPTION``); returns {model, card}."""
+    dataset's training items (rendered first where missing, unless not ``render``: then on the
+    store as it is, validating on the validation items it holds) and write the model to
+    ``target`` with its card (``retrain``: ``mcdp models retrain OPTION``); returns {model, card}."""
     from pipeline.dataset.plan import training_fingerprint
     from pipeline.paths import RunPaths
     from pipeline.train.shipped import write_card
@@ -86,10 +89,12 @@ def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str
     from services.env import configure_prefect
 
     configure_prefect(RunPaths.of(cfg).prefect_home)
+    from pipeline.flows.patches import extract_patches
     from pipeline.flows.pipeline import run_pipeline
     from pipeline.flows.training import train_model
 
-    data = run_pipeline(cfg, until="patches", workers=workers)
+    data = (run_pipeline(cfg, until="patches", workers=workers) if render else
+            {"store": RunPaths.of(cfg).store, "patches": extract_patches(cfg)})
     label = str(update.get("feature_set") or update["init_from"]).removeprefix("oidn:")
     run = cfg.model_copy(update={"name": f"{cfg.name}-{label}", "training": cfg.training.model_copy(update=update)})
     model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
@@ -190,6 +195,9 @@ def register(app: typer.Typer) -> None:
                                          help="run config of the OIDN fine-tunes (the same dataset)"),
         out: Path = typer.Option(MODELS_DIR, "--out", help="where the checkpoints and cards go"),
         steps: int | None = typer.Option(None, "--steps", min=1, help="training steps (default: the config's)"),
+        render: bool = typer.Option(True, "--render/--no-render", help="render missing training and validation "
+                                    "items first (--no-render: train on the store as it is, validating on the "
+                                    "validation items it holds; its training items must be complete)"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
     ) -> None:
         """Render the library dataset's training and validation items (resumes), extract its
@@ -214,7 +222,7 @@ def register(app: typer.Typer) -> None:
             if steps is not None:
                 update, option = {**update, "steps": steps}, f"{option} --steps {steps}"
             written[key] = _retrain_one(load_run_config(path, "mcdp models retrain"), path, update, out / file,
-                                        option, workers)
+                                        option, workers, render)
         print(json.dumps(written))
 
     group.command("export")(export_command)

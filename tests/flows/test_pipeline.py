@@ -178,7 +178,7 @@ def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_pat
         update={"init_from": "oidn:rt_hdr_alb_nrm", "steps": 4, "batch_size": 4, "validate_every": 2})}
     ).model_dump_json())
     res = CliRunner().invoke(app, ["models", "retrain", "--oidn-config", str(spec), "--out", str(tmp_path / "models"),
-                                   "--oidn", "rt_hdr", "--steps", "3"])
+                                   "--oidn", "rt_hdr", "--steps", "3", "--no-render"])
     assert res.exit_code == 0, res.output
     model = tmp_path / "models" / "library-rt-hdr.pt"  # the config's init_from is replaced per network
     assert json.loads(res.stdout.strip().splitlines()[-1])["rt_hdr"]["model"] == str(model)
@@ -188,6 +188,6 @@ def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_pat
     assert card["feature_set"] == "color" and card["retrain"] == "mcdp models retrain --oidn rt_hdr --steps 3"
     assert card["oidn"]["base"] == "oidn:rt_hdr" and "Apache License" in card["oidn"]["notice"]
     assert card["data"]["render_fingerprint"] == DatasetStore(out["store"]).attrs["fingerprint"]
-    assert card["validation"]["relmse"] > 0
+    assert card["validation"]["relmse"] > 0 and card["validation_items"] == [3]  # the tiny store's one
     res = CliRunner().invoke(app, ["models", "retrain", "--oidn", "rt_hdr_huge"])
     assert res.exit_code == 2 and "--oidn" in res.output and "rt_hdr_alb_nrm_small" in res.output
