@@ -60,8 +60,9 @@ class ReferenceSettings(StrictModel):
     reference is judged against what it will judge instead: rendered at full size in two
     independent halves, doubling, until the relMSE estimated from those halves is below
     ``input_fraction`` x the item's own top-rung input relMSE (estimated from its halves), or
-    ``max_spp`` (``pipeline.references.judged``); ``validation_fraction`` sets a larger fraction
-    for validation items alone (they select checkpoints, not rank methods)."""
+    ``max_spp`` (``pipeline.references.judged``); ``validation_fraction`` and
+    ``validation_max_spp`` set a larger fraction and a lower cap for validation items alone
+    (they select checkpoints, not rank methods)."""
 
     kind: Literal["path_traced", "nfor"] = "nfor"
     # titles, not descriptions: one line each in a form
@@ -77,6 +78,8 @@ class ReferenceSettings(StrictModel):
                                 "the item's top-rung input relMSE (null: rel_mse_threshold)")
     validation_fraction: Annotated[float | None, Since(4)] = Field(
         None, gt=0, lt=1, title="Validation references only: their input_fraction (null: input_fraction's)")
+    validation_max_spp: Annotated[int | None, Since(4)] = Field(
+        None, ge=2, title="Validation references only: their max_spp (null: max_spp)")
 
     def judged_fraction(self, split: str) -> float | None:
         """The input fraction an item of ``split`` is judged to (None: not a judged reference).
@@ -86,6 +89,11 @@ class ReferenceSettings(StrictModel):
         if split == "train" or self.input_fraction is None:
             return None
         return self.validation_fraction if split == "validation" and self.validation_fraction else self.input_fraction
+
+    def judged_max_spp(self, split: str) -> int:
+        """The most spp a judged reference of ``split`` may take (``validation_max_spp`` for
+        validation items, else ``max_spp``)."""
+        return self.validation_max_spp if split == "validation" and self.validation_max_spp else self.max_spp
 
     def nfor_half_spp(self, spp_ladder: list[int]) -> int:
         """spp of each of an NFOR-style reference's two halves for a ladder (per-half spp)."""

@@ -66,7 +66,7 @@ def render_fingerprint(cfg: DatasetConfig) -> str:
 
 # With NFOR-style training references, these settings shape only validation and test references.
 EVALUATION_REFERENCE_FIELDS = ("rel_mse_threshold", "max_spp", "probe_resolution", "input_fraction",
-                              "validation_fraction")
+                              "validation_fraction", "validation_max_spp")
 
 
 def training_fingerprint(cfg: DatasetConfig) -> str:

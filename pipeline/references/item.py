@@ -48,8 +48,8 @@ def render_item_reference(scene, space: PerturbationSpace, render: RenderSetting
         if top_halves is None:
             raise ValueError("reference.input_fraction needs the item's top-rung halves (top_halves)")
         top = render.spp_ladder[-1]
-        return judged_reference(scene, top_halves, fraction, settings.max_spp,
-                                max(2, min(4 * top, settings.max_spp) // 2 * 2), seed)
+        cap = settings.judged_max_spp(split)
+        return judged_reference(scene, top_halves, fraction, cap, max(2, min(4 * top, cap) // 2 * 2), seed)
     attrs: dict = {"kind": "path_traced", "spp": render.reference_spp}
     if inline is not None:
         return ItemReference(inline[0], {**attrs, "seed": "ladder"}, inline[1], 0.0)

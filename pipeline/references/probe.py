@@ -120,6 +120,7 @@ def probe_item(space: PerturbationSpace, render: RenderSettings, perturbation: P
     fraction = render.reference.judged_fraction(split)
     if fraction is not None:  # judged references: the threshold is a fraction of the top rung's error
         threshold = fraction * estimate_rel_mse(*probe.colour_halves(2 * top))
+        max_spp = min(max_spp, render.reference.judged_max_spp(split))
     found = adaptive_spp(probe.colour_halves, threshold, max_spp, max(2, min(4 * top, max_spp) // 2 * 2))
     samples = found.spp * pixels
     return ReferencePlan(item, split, "path_traced", found.spp, found.rel_mse, found.converged, samples,

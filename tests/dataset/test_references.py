@@ -44,3 +44,6 @@ def test_validation_references_stop_at_their_own_fraction_of_the_input_error(tmp
     v, t = store.item_attrs(val)["reference"], store.item_attrs(test)["reference"]
     assert v["input_fraction"] == 0.3 and t["input_fraction"] == 0.02
     assert v["spp"] < t["spp"]  # a looser target stops sooner
+    capped = _tiny(tmp_path, input_fraction=0.02, validation_max_spp=32, max_spp=4096)
+    store = DatasetStore(build_dataset(str(tmp_path / "capped.zarr"), capped))
+    assert store.item_attrs(store.complete_items("validation")[0])["reference"]["spp"] == 32
