@@ -30,9 +30,11 @@ dataset:
       # item on 2 CPU cores at the 32768-spp cap (measured: 64x64 at 32768 spp in 230 s), so up to
       # ~12 h for the 49 items; minutes on a GPU.
       input_fraction: 0.003
-      # validation items only select checkpoints of one model (their floor is shared by what they
-      # compare): 2% of the input error, about 4096 spp and 2 min each
+      # validation items only select checkpoints and compare models on the same items (their floor is
+      # an offset they share): 2% of the input error, at most 4096 spp (~4 min each at 128x128 on 2
+      # CPU cores; at the 32768 cap the bathroom's took over 30 min)
       validation_fraction: 0.02
+      validation_max_spp: 4096
       max_spp: 32768
 patches:
   size: 64
