@@ -17,10 +17,12 @@ def _marked(model=RenderSettings, prefix=""):
 
 
 def test_a_later_setting_counts_only_away_from_its_default():
-    assert list(_marked()) == ["reference.nfor_spp_factor", "reference.input_fraction"]
+    assert list(_marked()) == ["reference.nfor_spp_factor", "reference.input_fraction",
+                               "reference.validation_fraction", "reference.validation_max_spp"]
     cfg = load(REPO / "configs" / "quickstart.yaml").dataset
     before = cfg.render.model_dump(mode="json")
-    del before["reference"]["nfor_spp_factor"]  # the settings as stores written before it recorded them
+    for name in ("nfor_spp_factor", "validation_fraction", "validation_max_spp"):  # at their defaults: as
+        del before["reference"][name]  # the settings of stores written before them recorded them
     assert render_fingerprint(cfg) == _digest(before)
     cfg.render.reference.nfor_spp_factor = 4
     assert render_fingerprint(cfg) != _digest(before)
@@ -32,6 +34,7 @@ def test_the_training_fingerprint_ignores_what_only_evaluation_references_and_te
     fp, records = training_fingerprint(cfg), training_records(cfg)
     changed = cfg.model_copy(deep=True)
     changed.render.reference.input_fraction, changed.render.reference.max_spp = 0.01, 4096
+    changed.render.reference.validation_fraction, changed.render.reference.validation_max_spp = 0.05, 1024
     changed.spaces[0].test_count += 4
     assert training_fingerprint(changed) == fp and training_records(changed) == records
     assert render_fingerprint(changed) != render_fingerprint(cfg)  # a new store, the same training data
