@@ -97,7 +97,15 @@ def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str
             {"store": RunPaths.of(cfg).store, "patches": extract_patches(cfg)})
     label = str(update.get("feature_set") or update["init_from"]).removeprefix("oidn:")
     run = cfg.model_copy(update={"name": f"{cfg.name}-{label}", "training": cfg.training.model_copy(update=update)})
-    model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
+    if render:
+        model = Path(train_model(run, patch_store=data["patches"], store_path=data["store"]))
+    else:  # validated on the complete validation items alone (a flow would ask for every planned one)
+        from pipeline.flows.compose import SERIAL
+        from pipeline.store import DatasetStore
+
+        store = DatasetStore(data["store"])
+        held = [store.read_item(i) for i in store.complete_items("validation")]
+        model = Path(SERIAL.train(data["patches"], run.training, RunPaths.of(run).model_dir, "train", held or None))
     target.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, target)
     network = oidn_network_of(run.training.init_from)
