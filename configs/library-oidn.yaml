@@ -1,6 +1,6 @@
-# OIDN's own networks fine-tuned on the library dataset: the shipped models/library-rt-hdr*.pt.
-# `mcdp models retrain --oidn NETWORK` fine-tunes one (without options: every shipped model) from
-# OIDN's shipped weights. This config extends library.yaml: the same name, so the same store and
+# OIDN's own networks fine-tuned on the library dataset: models/library-rt-hdr*.pt (none ships
+# yet: docs/oidn-training.md). `mcdp models retrain --oidn NETWORK` fine-tunes one from OIDN's
+# shipped weights (without options: every model, these and the KPCN ones). This config extends library.yaml: the same name, so the same store and
 # patches (its training and validation items), and its evaluation; only the training differs.
 kind: run_config
 extends: library.yaml

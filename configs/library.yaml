@@ -32,7 +32,7 @@ dataset:
       input_fraction: 0.003
       # validation items only select checkpoints and compare models on the same items (their floor is
       # an offset they share): 2% of the input error, at most 4096 spp (~4 min each at 128x128 on 2
-      # CPU cores; at the 32768 cap the bathroom's took over 30 min)
+      # CPU cores; at the 32768 cap the bathroom's had not finished after 32 min)
       validation_fraction: 0.02
       validation_max_spp: 4096
       max_spp: 32768
@@ -56,9 +56,6 @@ training:                 # chosen by measurement: docs/results.md (ablation) an
 evaluation:
   methods: ["*"]
   models:                 # the shipped models; per scene the report chooses the fastest within 5% of the best
-    - {name: library-rt-hdr-alb-nrm, path: ../models/library-rt-hdr-alb-nrm.pt}
-    - {name: library-rt-hdr-alb-nrm-small, path: ../models/library-rt-hdr-alb-nrm-small.pt}
-    - {name: library-rt-hdr, path: ../models/library-rt-hdr.pt}
     - {name: library-full, path: ../models/library-full.pt}
     - {name: library-albedo-normal, path: ../models/library-albedo-normal.pt}
   stability: {enabled: true}

@@ -8,10 +8,10 @@ the same names. The output EXR has one ``color`` layer.
 ``--model`` may also be an OIDN-family model, run inside OIDN itself (``pipeline.oidn.engine``): a
 ``.tza`` weight file (``mcdp models export``), an OIDN-family checkpoint (``.pt``) or
 ``oidn:<network>`` (OIDN's own stock network). Colour alone is accepted: without ``--model``, the
-shipped fine-tune of OIDN's network for the richest auxiliary layers given runs
-(``models/library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``library-rt-hdr.pt`` for colour
-alone; OIDN's stock network where no fine-tune is shipped: ``oidn:rt_hdr_alb`` with albedo
-alone). Layers a model does not use are ignored with a warning. Human output goes to stderr,
+OIDN network for the richest auxiliary layers given runs: its shipped fine-tune where ``models/``
+holds one (``library-rt-hdr-alb-nrm.pt`` with albedo and normal, ``library-rt-hdr.pt`` for colour
+alone), else OIDN's stock network (``oidn:rt_hdr_alb_nrm``, ``oidn:rt_hdr_alb``, ``oidn:rt_hdr``).
+Layers a model does not use are ignored with a warning. Human output goes to stderr,
 the last stdout line is one JSON object.
 
 Exit codes: 0 written; 2 a malformed option, file or checkpoint, an output path that is one of
@@ -154,8 +154,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def denoise(
-        model: Path | None = typer.Option(None, "--model", help="checkpoint, .tza or oidn:NETWORK (default: the "
-                                                                "shipped OIDN fine-tune for the layers given)"),
+        model: Path | None = typer.Option(None, "--model", help="checkpoint, .tza or oidn:NETWORK (default: OIDN's "
+                                                                "network for the layers given)"),
         color: Path = typer.Option(..., "--color", help="EXR: a plain RGB(A) render, or the color layer (and "
                                                         "color_var, or every layer: `mcdp export`)"),
         albedo: Path | None = typer.Option(None, "--albedo", help="EXR: a plain RGB albedo AOV, or layers albedo "
@@ -175,12 +175,11 @@ def register(app: typer.Typer) -> None:
         clean_aux: bool = typer.Option(False, "--clean-aux", help="OIDN models: albedo and normal are already "
                                                                   "clean (OIDN's cleanAux): skip the prefilters"),
     ) -> None:
-        """Denoise an image of any resolution with a trained model. Without --model the shipped
-        fine-tune of OIDN's network for the layers given runs inside OIDN: colour + albedo +
-        normal -> models/library-rt-hdr-alb-nrm.pt; colour alone -> library-rt-hdr.pt; colour +
-        albedo -> OIDN's stock rt_hdr_alb (the stock network wherever no fine-tune is shipped).
-        OIDN-family models (.tza, OIDN .pt, oidn:NAME) run inside OIDN at --quality on
-        --threads; KPCN checkpoints (e.g. models/library-full.pt, which reads every pipeline
+        """Denoise an image of any resolution. Without --model OIDN's network for the layers
+        given runs inside OIDN (colour + albedo + normal, colour + albedo, colour alone): its
+        shipped fine-tune where models/ holds one, else OIDN's stock network. OIDN-family
+        models (a fine-tune's model.pt, .tza, OIDN .pt, oidn:NAME) run inside OIDN at --quality
+        on --threads; KPCN checkpoints (e.g. models/library-full.pt, which reads every pipeline
         buffer with variances) run tile by tile on --device."""
         from pipeline.export.exr import read_exr_attrs
         from pipeline.train.checkpoint import check_buffers, load_denoiser

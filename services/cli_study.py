@@ -80,24 +80,21 @@ def register(app: typer.Typer) -> None:
                 notes: Path | None = typer.Option(REPO / "docs" / "results-notes.md", "--notes",
                                                   help="markdown appended as written (what was tried; misses)"),
                 report: Path | None = typer.Option(None, "--report", help="keep this library evaluation report"),
-                check: Path | None = typer.Option(None, "--check", help="keep this library quick-check report "
-                                                                        "(configs/library-check.yaml)"),
                 quickstart: Path | None = typer.Option(None, "--quickstart", help="keep this `make demo` report"),
                 loso: Path | None = typer.Option(None, "--loso", help="keep this study.json of `mcdp study loso`"),
                 ablation: Path | None = typer.Option(None, "--ablation", help="keep this study.json of the ablation"),
                 inference: Path | None = typer.Option(None, "--inference", help="keep this benchmarks/inference.py "
                                                                                  "output")) -> None:
         """Write docs/results.md from the JSONs kept in docs/results/ (nothing else is read: run
-        it again to check the page); each of --report, --check, --quickstart, --loso, --ablation,
+        it again to check the page); each of --report, --quickstart, --loso, --ablation,
         --inference first copies that file there (reports without their per-item rows)."""
         from pipeline.report.keep import keep_result
 
-        given = {"library": report, "library_check": check, "quickstart": quickstart, "loso": loso,
-                 "ablation": ablation, "inference": inference}
+        given = {"library": report, "quickstart": quickstart, "loso": loso, "ablation": ablation,
+                 "inference": inference}
         for role, path in given.items():
             if path is not None and not path.is_file():
-                option = {"library": "report", "library_check": "check"}.get(role, role)
-                fail(f"--{option}: no such file: {path}")
+                fail(f"--{'report' if role == 'library' else role}: no such file: {path}")
         if notes is not None and not notes.is_file():
             fail(f"--notes: no such file: {notes}")
         for role, path in given.items():

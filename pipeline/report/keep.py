@@ -10,10 +10,10 @@ from pipeline.core import atomic
 from schemas.report import EvaluationReport
 
 #: What docs/results.md is written from: role -> file name in the results directory (each optional).
-RESULT_FILES = {"library": "library.json", "library_check": "library-check.json", "quickstart": "quickstart.json",
-                "loso": "loso.json", "ablation": "ablation.json", "inference": "inference.json"}
+RESULT_FILES = {"library": "library.json", "quickstart": "quickstart.json", "loso": "loso.json",
+                "ablation": "ablation.json", "inference": "inference.json"}
 #: Roles whose file is an evaluation report.
-REPORTS = ("library", "library_check", "quickstart")
+REPORTS = ("library", "quickstart")
 
 
 def keep_result(role: str, source: str | Path, results_dir: str | Path) -> str:

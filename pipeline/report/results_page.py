@@ -87,8 +87,6 @@ def results_markdown(results_dir: str | Path, notes: str | None = None) -> str:
                   "4 of the held-out scene) is not in `docs/results/`: keep it with `mcdp study results --report "
                   "runs/library/report/report.json`.", ""]
     for role, title in (("library", "Library evaluation (configs/library.yaml)"),
-                        ("library_check", "Library quick check (configs/library-check.yaml: two test items per "
-                                          "scene, references at 4% of the input error)"),
                         ("quickstart", "`make demo`: OIDN's network fine-tuned on the quickstart scene")):
         if role in have:
             lines += _evaluation(_report(have[role]), title, have[role].name)

@@ -56,6 +56,5 @@ def test_fine_tuned_oidn_networks_are_set_against_their_stock_network(tmp_path):
     assert f"{mine.relmse / base.relmse:.2f} ({mine.relmse_corrected / base.relmse_corrected:.2f})" in line
     kept = tmp_path / "kept"
     kept.mkdir()
-    (kept / "library-check.json").write_text(report.model_dump_json())
-    page = results_markdown(kept)
-    assert "## Library quick check" in page and "OIDN fine-tuned against stock OIDN" in page
+    (kept / "quickstart.json").write_text(report.model_dump_json())
+    assert "OIDN fine-tuned against stock OIDN" in results_markdown(kept)

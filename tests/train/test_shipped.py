@@ -10,7 +10,7 @@ from pipeline.dataset.plan import training_fingerprint, training_records
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import load_denoiser
-from pipeline.train.shipped import SHIPPED, SHIPPED_OIDN, default_model, read_card, shipped_model, shipped_oidn
+from pipeline.train.shipped import SHIPPED, default_model, read_card, shipped_model, shipped_oidn
 from schemas.features import FEATURE_SETS
 from schemas.io import load, repo_path
 from schemas.run import RunConfig
@@ -37,38 +37,18 @@ def test_each_shipped_model_matches_its_card(feature_set):
     assert denoiser.cfg.feature_set == feature_set and denoiser.model.input_buffers == FEATURE_SETS[feature_set].buffers
 
 
-@pytest.mark.parametrize("network", list(SHIPPED_OIDN))
-def test_each_shipped_oidn_fine_tune_matches_its_card_and_runs_in_oidn(network, tiny_store):
-    from pipeline.oidn.checkpoint import NOTICE
-    from pipeline.train.checkpoint import read_checkpoint
-    from pipeline.train.oidn_export import oidn_model
-
-    path = shipped_oidn(network)
-    assert path.is_file(), f"{path} missing: retrain it with `mcdp models retrain --oidn {network}`"
-    card = read_card(path)
-    assert card["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest() and card["bytes"] < 8e6
-    assert card["retrain"].startswith(f"mcdp models retrain --oidn {network}")
-    assert card["oidn"] == {"base": f"oidn:{network}", "notice": NOTICE}
-    library = load(REPO / "configs" / "library.yaml")
-    assert card["data"]["training_fingerprint"] == training_fingerprint(library.dataset)
-    assert card["steps"] >= 0 and card["validation"]["relmse"] > 0
-    assert read_checkpoint(str(path))["config"]["oidn_network"] == network
-    store = DatasetStore(tiny_store)
-    item = store.read_item(store.complete_items("test")[0])
-    buffers = item.buffers(4)
-    model = oidn_model(str(path))
-    out = model.denoise({k: buffers[k] for k in model.slots})
-    assert relmse(out, item.reference) < 0.5 * relmse(buffers["color"], item.reference)
-
-
-def test_denoise_runs_the_shipped_oidn_fine_tune_for_the_richest_layers_given(tmp_path, monkeypatch):
+def test_denoise_runs_a_shipped_oidn_fine_tune_for_the_richest_layers_given(tmp_path, monkeypatch):
+    from pipeline.oidn.checkpoint import save_oidn_checkpoint
+    from pipeline.oidn.denoiser import OIDNNetwork
     from pipeline.train import shipped
 
+    monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path)  # none shipped (today's models/): OIDN's stock networks
     full = FEATURE_SETS["full"].buffers
-    assert default_model([*full, "extra"]) == str(shipped_oidn("rt_hdr_alb_nrm"))
-    assert default_model(["color", "albedo", "depth"]) == "oidn:rt_hdr_alb"  # no fine-tune shipped for it
-    assert default_model(["color", "normal"]) == str(shipped_oidn("rt_hdr"))
-    monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path)  # a checkout without them: OIDN's stock networks
+    assert default_model([*full, "extra"]) == "oidn:rt_hdr_alb_nrm"
+    assert default_model(["color", "albedo", "depth"]) == "oidn:rt_hdr_alb"
+    assert default_model(["color", "normal"]) == "oidn:rt_hdr"
+    save_oidn_checkpoint(shipped_oidn("rt_hdr"), OIDNNetwork.stock("rt_hdr"), steps=1)  # one shipped
+    assert default_model(["color", "normal"]) == str(tmp_path / "library-rt-hdr.pt")
     assert default_model(["color", "albedo", "normal"]) == "oidn:rt_hdr_alb_nrm"
 
 
