@@ -69,4 +69,15 @@ def test_a_render_failing_on_input_is_not_retried_and_any_other_failure_is(prefe
         monkeypatch.setattr(workers, "render", failing)
         state = generate_dataset(tiny_config(tmp_path), store_path=str(tmp_path / f"{attempts}.zarr"), workers=1,
                                  return_state=True)
+        _delete_flow_run(state.state_details.flow_run_id)  # the session's server keeps only runs that passed
         assert state.is_failed() and calls == [0] * attempts, (error, calls)
+
+
+def _delete_flow_run(flow_run_id) -> None:
+    from prefect.client.orchestration import get_client
+
+    async def go():
+        async with get_client() as client:
+            await client.delete_flow_run(flow_run_id)
+
+    asyncio.run(go())
