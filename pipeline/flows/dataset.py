@@ -10,9 +10,11 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Iterator
+from typing import Annotated
 
 from prefect import flow, task
 from prefect.futures import PrefectFuture, as_completed
+from pydantic.json_schema import SkipJsonSchema
 
 from pipeline.core.errors import input_error_line
 from pipeline.dataset import PlannedItem, build_dataset, open_store
@@ -73,11 +75,12 @@ def _windowed(window: int, gpu: bool, kind: str):
 
 @flow(name="generate-dataset", log_prints=True, task_runner=task_runner())
 def generate_dataset(config: DatasetRun, store_path: str | None = None, workers: int | None = None,
-                     splits: list[Split] | None = None) -> str:
-    """Render every missing item of ``config.dataset`` in ``splits`` (default: all) into the
-    store (default WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes
-    (default: ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask
-    cluster); returns its path."""
+                     splits: Annotated[list[Split] | None, SkipJsonSchema()] = None) -> str:
+    """Render every missing item of ``config.dataset`` in ``splits`` (default: all; set by the
+    flows that need only some, never on the form) into the store (default
+    WORK_DIR/NAME/dataset.zarr, or any fsspec URL) on ``workers`` local processes (default:
+    ``$MCDP_RENDER_WORKERS``, else 1; always 1 with a CUDA variant or a Dask cluster); returns
+    its path."""
     return render_store(store_path or RunPaths.of(config).store, _loaded(config.dataset), "item", workers,
                         tuple(splits or SPLITS))
 

@@ -102,7 +102,8 @@ def test_ui_run_shows_pipeline_logs_and_the_headline_on_the_parent_run(served, b
 
 #: The first screen: a 1400 x 1000 px viewport (CSS px).
 SCREEN = (1400, 1000)
-MAX_FORM_PX = 3100  # 3000 until reference.input_fraction (issue 23) added one field; measured 3006
+MAX_FORM_PX = 3300  # 3000 until reference.input_fraction (issue 23) added one field (measured 3006), 3100
+# until reference.validation_fraction and validation_max_spp (issue 25) added two (measured 3254)
 
 
 def _form_page(server, browser, deployment: str, field: str, value: str) -> None:
