@@ -10,16 +10,17 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
 from pipeline.evaluate.models import device_name, kernel_split
 from pipeline.evaluate.names import BUILTINS, Builtin, select_names, stock_mode
-from pipeline.oidn.engine import OIDNModel
+from pipeline.oidn.engine import OIDNModel, from_network
 from pipeline.score.method import Buffers, Method
 from pipeline.train.checkpoint import load_denoiser
 from pipeline.train.cost import model_cost
-from pipeline.train.oidn_export import oidn_model
+from pipeline.train.oidn_export import network_of
 from schemas.io import repo_path
 from schemas.report import MethodInfo, TrainingSummary
 from schemas.run import ModelSpec
@@ -59,7 +60,8 @@ def model_entry(spec: ModelSpec, device: str = "cpu", threads: int = 0) -> Entry
                       stock=stock_mode(denoiser.cfg.oidn_network) if denoiser.cfg.oidn_network else None)
     if denoiser.cfg.oidn_network and denoiser.device.type == "cpu":
         label = f"cpu (in OIDN{f', {threads} threads' if threads else ''})"
-        method = Method(spec.name, partial(_in_oidn, oidn_model(path), threads), device=label)
+        model = from_network(network_of(denoiser.model), Path(path).name)  # the weights already loaded
+        method = Method(spec.name, partial(_in_oidn, model, threads), device=label)
         return Entry(method, info.model_copy(update={"device": label}))
     return Entry(Method(spec.name, denoiser.denoise, split=partial(kernel_split, denoiser), device=device_label), info)
 

@@ -44,7 +44,12 @@ def oidn_network(source: str) -> OIDNNetwork:
         raise OIDNModelError(f"{source} is a KPCN checkpoint; OIDN runs oidn:NETWORK, a fine-tune of one or a .tza")
     net = OidnNet(name)
     net.load_state_dict(ckpt["state_dict"])
-    return OIDNNetwork(NETWORKS[name], net.unet)
+    return network_of(net)
+
+
+def network_of(net: OidnNet) -> OIDNNetwork:
+    """A trained ``OidnNet`` (its U-Net, no prefilters) as the OIDN network OIDN runs."""
+    return OIDNNetwork(NETWORKS[net.name], net.unet)
 
 
 def oidn_model(source: str) -> OIDNModel:
