@@ -41,9 +41,13 @@ def sample_augmentation(rng: np.random.Generator, rotate: bool = False) -> Augme
 
 
 def apply_augmentation(buffers: dict[str, np.ndarray], aug: Augmentation) -> dict[str, np.ndarray]:
-    """New dict with ``aug`` applied to every buffer; the inputs are not modified."""
+    """New dict with ``aug`` applied to every image (..., P, P, C); per-patch values of fewer
+    dimensions (a patch's ``exposure``) pass unchanged. The inputs are not modified."""
     out = {}
     for name, arr in buffers.items():
+        if arr.ndim < 3:
+            out[name] = arr
+            continue
         if name in RGB_BUFFERS:
             arr = arr[..., list(aug.rgb)]
         elif name in XYZ_BUFFERS:

@@ -8,7 +8,7 @@ import numpy as np
 import torch.utils.data
 import zarr
 
-from pipeline.patches.extract import CHUNK, FORMAT, image_channels
+from pipeline.patches.extract import CHUNK, FORMAT, FORMAT_VERSION, image_channels
 
 
 class PatchChunks(torch.utils.data.Dataset):
@@ -24,6 +24,9 @@ class PatchChunks(torch.utils.data.Dataset):
         self.attrs = dict(zarr.open_group(path, mode="r").attrs)
         if self.attrs.get("format") != FORMAT:
             raise ValueError(f"{path} is not a patch store (attrs format={self.attrs.get('format')!r})")
+        if self.attrs.get("version") != FORMAT_VERSION:
+            raise ValueError(f"patch store {path} has format version {self.attrs.get('version')}, this pipeline "
+                             f"reads {FORMAT_VERSION}: extract it again (mcdp run CONFIG --until patches)")
         self.count = int(self.attrs["count"])
 
     @property

@@ -7,8 +7,10 @@ the rest come from dart throwing on the mean importance of each patch window (``
 Layout of the store (a zarr group): one float32 array per buffer name plus ``reference``, each
 (N, P, P, C) with chunks (16, P, P, C); ``spp`` (N,) int32 total spp, ``item`` (N,) int32 item
 index, ``origin`` (N, 2) int32 top-left (y, x) in the item before augmentation, ``importance``
-(N,) float32 the patch's window importance over the image's mean window importance, and
-``by_importance`` (N,) bool (False: a uniform patch). Attrs hold the counts (``sampling``,
+(N,) float32 the patch's window importance over the image's mean window importance,
+``by_importance`` (N,) bool (False: a uniform patch) and ``exposure`` (N,) float32 OIDN's
+autoexposure of the item's whole noisy colour at the patch's spp (``pipeline.oidn.transfer``: an
+OIDN network scales a training patch as OIDN scales the whole image it denoises). Attrs hold the counts (``sampling``,
 ``augment``). Patches are written in the order items arrive; each item's patches depend only on
 (cfg.seed, item.index), never on the other items or their order. The store is built under a
 temporary name next to ``out_path`` and renamed into place when complete, so ``out_path`` is either
@@ -21,11 +23,13 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
+import torch
 import zarr
 
 from pipeline.core import seeds
 from pipeline.core.atomic import atomic_path
 from pipeline.dataset.sound import sound_items
+from pipeline.oidn.transfer import autoexposure
 from pipeline.patches.augment import AugmentationStats, augment
 from pipeline.patches.importance import importance_map, window_means
 from pipeline.patches.sampling import DartStats, dart_throw, uniform_origins
@@ -35,13 +39,13 @@ from schemas.run import PatchConfig
 
 CHUNK = 16
 FORMAT = "mcdp-patches"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3  # 3: per-patch whole-image ``exposure``
 #: Patches are buffered and written in whole chunks, about this many bytes per write.
 WRITE_BYTES = 32 * 2**20
 #: Per-patch arrays besides the images: name -> (trailing shape, dtype).
 PATCH_ATTRS: dict[str, tuple[tuple[int, ...], str]] = {
     "spp": ((), "int32"), "item": ((), "int32"), "origin": ((2,), "int32"),
-    "importance": ((), "float32"), "by_importance": ((), "bool"),
+    "importance": ((), "float32"), "by_importance": ((), "bool"), "exposure": ((), "float32"),
 }
 
 
@@ -65,6 +69,11 @@ class SamplingStats:
         return {**kept, "darts": self.darts.as_dict()}
 
 
+def whole_exposure(color: np.ndarray) -> np.float32:
+    """OIDN's autoexposure (a scalar) of the linear HDR image ``color`` (H, W, 3) float32."""
+    return np.float32(autoexposure(torch.from_numpy(np.ascontiguousarray(color.transpose(2, 0, 1)))[None])[0])
+
+
 def item_patches(item: Item, cfg: PatchConfig, aug_stats: AugmentationStats,
                  sampling: SamplingStats) -> Iterator[dict[str, np.ndarray]]:
     """``cfg.per_item`` augmented patches per total spp level of ``item``, each a dict of
@@ -79,6 +88,7 @@ def item_patches(item: Item, cfg: PatchConfig, aug_stats: AugmentationStats,
     n_uniform = int(cfg.uniform_fraction * cfg.per_item + 0.5)
     for spp in item.total_spps:
         images = item.buffers(spp)
+        exposure = whole_exposure(images["color"])
         scores = window_means(importance_map(images), p)
         relative = scores / max(float(scores.mean()), 1e-12)
         origins = np.concatenate([
@@ -92,7 +102,8 @@ def item_patches(item: Item, cfg: PatchConfig, aug_stats: AugmentationStats,
             by_importance = k >= n_uniform
             sampling.importance["importance" if by_importance else "uniform"].append(float(relative[y, x]))
             patch.update(spp=np.int32(spp), origin=np.array([y, x], dtype=np.int32),
-                         importance=np.float32(relative[y, x]), by_importance=np.bool_(by_importance))
+                         importance=np.float32(relative[y, x]), by_importance=np.bool_(by_importance),
+                         exposure=exposure)
             yield patch
 
 

@@ -26,6 +26,13 @@ def model_buffers(cfg: TrainingConfig) -> tuple[str, ...]:
     return OIDN_NETWORKS[cfg.oidn_network].buffers if cfg.oidn_network else input_buffers(cfg.feature_set)
 
 
+def training_arrays(cfg: TrainingConfig) -> tuple[str, ...]:
+    """The patch store arrays a training step of ``cfg`` reads: the network's buffers, each
+    patch's whole-image ``exposure`` (an OIDN network and OIDN's loss scale by it) and the
+    ``reference``."""
+    return (*model_buffers(cfg), "exposure", "reference")
+
+
 def model_layout(cfg: TrainingConfig) -> dict[str, int]:
     """Network input name -> channels, in order (a checkpoint's ``features``): KPCN's features,
     or the OIDN network's buffers."""

@@ -25,7 +25,7 @@ from pipeline.patches.loader import batch_loader
 from pipeline.train.checkpoint import Denoiser, read_checkpoint, save_checkpoint
 from pipeline.train.curves import write_curves
 from pipeline.train.device import resolve_device
-from pipeline.train.family import Model, build_model, model_buffers
+from pipeline.train.family import Model, build_model, training_arrays
 from pipeline.train.loss import training_loss
 from pipeline.train.model import DenoisingNet
 from pipeline.train.preprocess import sanitize, to_tensors
@@ -116,7 +116,7 @@ def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, Pa
     cfg = start.cfg
     device = resolve_device(cfg.device)
     os.makedirs(out_dir, exist_ok=True)
-    chunks = PatchChunks(patch_store, (*model_buffers(cfg), "reference"))
+    chunks = PatchChunks(patch_store, training_arrays(cfg))
     data = _data_signature(chunks)
     torch.manual_seed(cfg.seed)
     model = build_model(cfg).to(device)

@@ -2,7 +2,8 @@
 (Vogels 2016, table 4.1, §4.4.2): per-pixel MSE, L1, relative MSE (MrSE) and MAPE, averaged over pixels
 and channels; structured 1 - SSIM and 1 - MS-SSIM (``ssim``). ``l1_msssim`` is OIDN's loss (its
 training/loss.py, after Zhao et al. 2017): 0.16 L1 + 0.84 (1 - MS-SSIM) on the transferred images
-(both scaled by the noisy colour's autoexposure, then OIDN's PU transfer curve, ``pipeline.oidn.transfer``);
+(both scaled by the autoexposure of the whole noisy image a patch came from, then OIDN's PU transfer
+curve, ``pipeline.oidn.transfer``);
 ``training_loss`` picks either kind by name."""
 from __future__ import annotations
 
@@ -45,21 +46,22 @@ LOSSES: dict[str, LossFn] = {
 L1_WEIGHT, MSSSIM_WEIGHT = 0.16, 0.84
 
 
-def l1_msssim(x: torch.Tensor, y: torch.Tensor, color: torch.Tensor) -> torch.Tensor:
+def l1_msssim(x: torch.Tensor, y: torch.Tensor, exposure: torch.Tensor) -> torch.Tensor:
     """OIDN's loss of prediction ``x`` against reference ``y`` (N, 3, H, W) linear HDR, both
-    transferred as OIDN transfers its input ``color`` (N, 3, H, W): x autoexposure, PU curve."""
-    exposure = autoexposure(color)
+    transferred as OIDN transfers its input: x ``exposure`` (N,), PU curve."""
     xt, yt = transfer(x, PU, exposure), transfer(y, PU, exposure)
     return L1_WEIGHT * l1(xt, yt) + MSSSIM_WEIGHT * (1 - ms_ssim_mapped(xt, yt))
 
 
-#: Losses that also read the noisy colour: name -> fn(x, y, color).
+#: Losses on OIDN's transferred image: name -> fn(x, y, exposure).
 TRANSFERRED_LOSSES = {"l1_msssim": l1_msssim}
 
 
 def training_loss(name: str, x: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
     """Loss ``name`` (``LOSSES`` or ``TRANSFERRED_LOSSES``) of prediction ``x`` against
-    ``batch['reference']`` (the noisy ``batch['color']`` for a transferred loss)."""
+    ``batch['reference']``. A transferred loss scales by ``batch['exposure']`` (N, 1, 1, 1), the
+    whole image's autoexposure each patch carries, else by the autoexposure of ``batch['color']``."""
     if name in TRANSFERRED_LOSSES:
-        return TRANSFERRED_LOSSES[name](x, batch["reference"], batch["color"])
+        scale = batch["exposure"][:, 0, 0, 0] if "exposure" in batch else autoexposure(batch["color"])
+        return TRANSFERRED_LOSSES[name](x, batch["reference"], scale)
     return LOSSES[name](x, batch["reference"])

@@ -7,7 +7,9 @@ albedo and normal as the network's input set has them) to the denoised linear HD
 [-1, 1] then x 0.5 + 0.5; zero-padded to the U-Net's alignment; U-Net; clamped >= 0, inverse PU,
 / autoexposure (``pipeline.oidn.transfer.encode`` / ``decode``). The autoexposure is the whole
 image's: ``whole_image`` adds it as the ``exposure`` plane (N, 1, H, W) before tiling, so every
-tile uses the same scale; without it (training patches) each image's own is used. ``stock(name)``
+tile uses the same scale, and a training patch carries its image's (N, 1, 1, 1) from the patch
+store (scaled by its own instead, a patch of a dark corner would be brightened as OIDN never
+brightens it); without one, each input's own autoexposure is used. ``stock(name)``
 holds OIDN's shipped weights.
 """
 from __future__ import annotations

@@ -39,14 +39,14 @@ def input_buffers(feature_set: str = "full") -> tuple[str, ...]:
 def to_tensors(buffers: Mapping[str, np.ndarray], names: Iterable[str],
                device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
     """Selected buffers (H, W, C) or (N, H, W, C) numpy -> (N, C, H, W) float32 tensors on
-    ``device``. The layout change happens in numpy: no small torch kernels, which cost more in
-    thread start-up than in work on a busy CPU."""
+    ``device``; a per-patch value (N,) becomes (N, 1, 1, 1). The layout change happens in numpy:
+    no small torch kernels, which cost more in thread start-up than in work on a busy CPU."""
     out = {}
     for name in names:
         if name not in buffers:
             raise KeyError(f"buffer {name!r} missing; got {sorted(buffers)}")
         arr = np.asarray(buffers[name], dtype=np.float32)
-        arr = arr[None] if arr.ndim == 3 else arr
+        arr = arr.reshape(-1, 1, 1, 1) if arr.ndim == 1 else arr[None] if arr.ndim == 3 else arr
         out[name] = torch.from_numpy(np.ascontiguousarray(np.moveaxis(arr, -1, 1))).to(device)
     return out
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.patches.extract import extract_patches, image_channels
+from pipeline.patches.extract import extract_patches, image_channels, whole_exposure
 from pipeline.patches.importance import importance_map, window_means
 from schemas.run import PatchConfig
 
@@ -42,6 +42,22 @@ def test_layout_and_attrs(patch_items, tmp_path):
     by_importance, importance = group["by_importance"][:], group["importance"][:]
     assert by_importance.dtype == bool and by_importance.sum() == n - uniform
     assert np.mean(importance[by_importance]) == pytest.approx(sampling["importance"]["mean_importance"], rel=1e-5)
+
+
+def test_each_patch_carries_its_whole_image_exposure(patch_items, tmp_path):
+    """An OIDN network is scaled by the autoexposure of the whole image it denoises; each patch
+    carries that of its item's whole noisy colour at its spp, not the patch's own."""
+    out = str(tmp_path / "patches.zarr")
+    extract_patches(patch_items, CFG, out)
+    arrays = _read(out)
+    by_index = {it.index: it for it in patch_items}
+    own = []
+    for k in range(len(arrays["item"])):
+        item, spp = by_index[int(arrays["item"][k])], int(arrays["spp"][k])
+        assert arrays["exposure"][k] == pytest.approx(float(whole_exposure(item.buffers(spp)["color"])), rel=1e-6)
+        own.append(float(whole_exposure(arrays["color"][k])))
+    assert arrays["exposure"].dtype == np.float32 and len(set(arrays["exposure"].tolist())) == 9  # 3 items x 3 spp
+    assert np.max(np.abs(np.log(np.array(own) / arrays["exposure"]))) > 0.1  # a patch's own differs
 
 
 def test_importance_sampling_keeps_more_important_patches(patch_items, tmp_path):

@@ -15,6 +15,7 @@ from pipeline.score.method import Method
 from pipeline.score.metrics import relmse
 from pipeline.store import DatasetStore
 from pipeline.train.checkpoint import read_checkpoint
+from pipeline.train.family import training_arrays
 from pipeline.train.loop import train
 from pipeline.train.loss import training_loss
 from pipeline.train.oidn_net import OidnNet
@@ -60,7 +61,8 @@ def test_step_zero_is_stock_oidn_and_best_is_never_worse(fine_tuned):
 @pytest.mark.pipeline_data
 def test_a_few_steps_lower_the_training_loss(fine_tuned):
     _, patches, run, _ = fine_tuned
-    chunks = PatchChunks(patches, ("color", "albedo", "normal", "reference"))
+    chunks = PatchChunks(patches, training_arrays(TrainingConfig(oidn_network=NETWORK)))
+    assert chunks.names == ["color", "albedo", "normal", "exposure", "reference"]
     batch = to_tensors(sanitize({k: np.concatenate([c[k] for c in chunks]) for k in chunks.names})[0], chunks.names)
     last = OidnNet(NETWORK)
     last.load_state_dict(read_checkpoint(str(run / "last.pt"))["state_dict"])
