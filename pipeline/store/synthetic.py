@@ -111,7 +111,7 @@ def synthetic_item(index: int, *, height: int = 32, width: int = 32, ladder: lis
     float32. Deterministic in (seed, index)."""
     ladder = ladder or [1, 2, 4]
     rng = np.random.default_rng([seed, index])
-    scene = _random_scene(rng, height, width, rects)
-    halves = {h: _half(_samples(scene, rng, height, width, ladder[-1]), ladder) for h in ("A", "B")}
-    return Item(index=index, ladder=list(ladder), halves=halves, reference=_reference(scene, height, width),
+    content = _random_scene(rng, height, width, rects)
+    halves = {h: _half(_samples(content, rng, height, width, ladder[-1]), ladder) for h in ("A", "B")}
+    return Item(index=index, ladder=list(ladder), halves=halves, reference=_reference(content, height, width),
                 attrs={"split": split, "scene": scene, "synthetic": True})

@@ -1,6 +1,7 @@
 """Loss curves of a run: ``loss.json`` (per-step training loss and phase, validations, summary)
 and ``loss.png`` (training loss with a rolling mean of 10, as in the KPCN thesis' plots (Vogels 2016), and validation
-relMSE)."""
+relMSE; with validation items of several scenes a second panel: each scene's validation relMSE over
+its first, so a fine-tune shows per scene whether it is still better than where it started)."""
 from __future__ import annotations
 
 import json
@@ -20,13 +21,16 @@ def write_json(path: str, data: dict) -> None:
 
 
 def plot_curves(path: str, losses: list[float], validations: list[dict]) -> None:
-    """PNG of the training loss per step and validation relMSE (log scale) per validation."""
+    """PNG of the training loss per step and validation relMSE (log scale) per validation (and
+    per scene, relative to the first validation, where validations carry ``by_scene``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    per_scene = [v for v in validations if "by_scene" in v]
+    fig, axes = plt.subplots(1, 2 if per_scene else 1, figsize=(12 if per_scene else 7, 4), dpi=100, squeeze=False)
+    ax = axes[0, 0]
     steps = np.arange(1, len(losses) + 1)
     ax.plot(steps, losses, color="0.75", lw=0.8, label="training loss")
     if len(losses) >= ROLLING:
@@ -43,10 +47,25 @@ def plot_curves(path: str, losses: list[float], validations: list[dict]) -> None
         other.set_yscale("log")
         other.legend(loc="upper center")
     ax.legend(loc="upper right")
+    if per_scene:
+        _plot_scenes(axes[0, 1], per_scene)
     fig.tight_layout()
     with atomic.atomic_path(path) as tmp:
         fig.savefig(tmp)
     plt.close(fig)
+
+
+def _plot_scenes(ax, validations: list[dict]) -> None:
+    """Each scene's validation relMSE over its value at the first of ``validations``."""
+    first = validations[0]["by_scene"]
+    steps = [v["step"] for v in validations]
+    for scene, start in first.items():
+        ax.plot(steps, [v["by_scene"].get(scene, np.nan) / start for v in validations], "o-", ms=3, label=scene)
+    ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
+    ax.set_xlabel("step")
+    ax.set_ylabel(f"validation relMSE / step {steps[0]}'s")
+    ax.set_title("per scene (below 1: better than at the start)")
+    ax.legend(fontsize=8)
 
 
 def write_curves(out_dir: str, losses: list[float], validations: list[dict], data: dict) -> None:

@@ -8,7 +8,7 @@ import os
 from collections.abc import Sequence
 
 from pipeline.dataset.sound import sound_items
-from pipeline.score.aggregate import mean
+from pipeline.score.aggregate import mean, means
 from pipeline.score.loop import score
 from pipeline.score.method import Method
 from pipeline.store import DatasetStore, Item
@@ -35,7 +35,13 @@ def validation_items(source: Validation) -> list[Item]:
     return list(source)
 
 
-def validate(denoiser: Denoiser, items: Sequence[Item]) -> dict[str, float]:
-    """{'relmse', 'mape', 'ssim'}: means over every item and total spp."""
+def validate(denoiser: Denoiser, items: Sequence[Item]) -> dict:
+    """{'relmse', 'mape', 'ssim'}: means over every item and total spp; with items of two or
+    more scenes also 'by_scene': scene -> relMSE mean over its items and total spp (a model that
+    gains on some scenes and loses on others shows it)."""
     rows = score([Method("model", denoiser.denoise)], items, metrics=METRICS)
-    return {name: mean(rows, name) for name in METRICS}
+    out: dict = {name: mean(rows, name) for name in METRICS}
+    scenes = means(rows, "relmse", lambda r: r.scene)
+    if len(scenes) > 1:
+        out["by_scene"] = dict(sorted(scenes.items()))
+    return out

@@ -162,3 +162,26 @@ def test_validation_items_come_from_a_dataset_store(tmp_path):
     DatasetStore.create(str(tmp_path / "e.zarr"), {"fingerprint": "test"})
     with pytest.raises(ValueError, match="no complete validation items"):
         validation_items(tmp_path / "e.zarr")
+
+
+def test_validation_over_several_scenes_scores_each_scene(synthetic_store, tiny_cfg, tmp_path):
+    """Validation items of two scenes: each validation also records every scene's relMSE (mean
+    over its items and spp), and loss.png gets the per-scene panel."""
+    from pipeline.score.loop import score
+    from pipeline.score.method import Method
+    from pipeline.store.synthetic import synthetic_item
+
+    items = [synthetic_item(200 + i, ladder=[1, 2, 4], split="validation", scene=scene)
+             for i, scene in enumerate(["attic", "attic", "cellar"])]
+    cfg = tiny_cfg.model_copy(update={"steps": 2, "validate_every": 1})
+    result = train(synthetic_store, cfg, str(tmp_path / "run"), validation=items)
+    log = json.load(open(tmp_path / "run" / "loss.json"))
+    assert [sorted(v["by_scene"]) for v in log["validations"]] == [["attic", "cellar"]] * 2
+    rows = score([Method("m", load_denoiser(result).denoise)], items, metrics=("relmse",))
+    best = next(v for v in log["validations"] if v["step"] == log["best"]["step"])  # model.pt's
+    for scene in ("attic", "cellar"):
+        expected = np.mean([r.values["relmse"] for r in rows if r.scene == scene])
+        assert best["by_scene"][scene] == pytest.approx(expected, rel=1e-6)
+    assert best["relmse"] == pytest.approx(np.mean([r.values["relmse"] for r in rows]), rel=1e-6)
+    one = train(synthetic_store, cfg, str(tmp_path / "one"), validation=items[:2])
+    assert "by_scene" not in json.load(open(tmp_path / "one" / "loss.json"))["validations"][0] and one
