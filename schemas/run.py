@@ -188,6 +188,10 @@ class TrainingConfig(StrictModel):
         "cosine", description="per phase: cosine to 0 over its progress, or x lr_decay every lr_decay_steps")
     lr_decay: float = Field(0.5, gt=0, le=1)
     lr_decay_steps: int = Field(200, ge=1)
+    ema_decay: float | None = Field(None, gt=0, lt=1, description="validate, keep and ship the exponential "
+                                                                 "moving average of the weights (0.99: about "
+                                                                 "the last 100 steps); None: the weights as "
+                                                                 "trained")
     checkpoint_every: int = Field(100, ge=0, description="steps between resumable checkpoints (0: only at the end)")
     augment: bool = Field(True, description="augment every patch again as it is loaded (colour and normal "
                                             "permutation, mirroring, quarter turns)")

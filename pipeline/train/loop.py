@@ -5,7 +5,9 @@ Writes into OUT_DIR: ``last.pt`` (resumable checkpoint, every ``checkpoint_every
 the end), ``best.pt`` (the best validation relMSE so far; only with validation items, checked
 every ``validate_every`` steps, at the end and, fine-tuning, at step 0: a fine-tuned model is never
 worse on validation than the model it started from), ``model.pt`` (the run's result, written at the
-end: the best validated model, else the last) and the loss curves (``curves``). When OUT_DIR
+end: the best validated model, else the last) and the loss curves (``curves``). With
+``ema_decay`` the weights validated, kept and written to ``best.pt`` / ``model.pt`` are the moving
+average of the trained ones (``last.pt`` holds both). When OUT_DIR
 already holds a ``last.pt`` of the same configuration (up to ``time_budget_s`` and ``device``)
 and patch store, the run continues from it: seeded CPU runs then follow exactly the loss curve
 of an uninterrupted run. A finished run returns at once.
@@ -19,6 +21,7 @@ from time import monotonic
 
 import numpy as np
 import torch
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 
 from pipeline.patches.dataset import PatchChunks
 from pipeline.patches.loader import batch_loader
@@ -81,17 +84,33 @@ def _resumable(path: str, cfg: TrainingConfig, data: dict) -> dict | None:
 
 
 class _Run:
-    """One training session: the model, its optimiser, and where it writes."""
+    """One training session: the model, its optimiser, the moving average of its weights (with
+    ``ema_decay``: what is validated, kept as ``best.pt`` and shipped) and where it writes."""
 
     def __init__(self, cfg: TrainingConfig, out_dir: str, model: Model):
         self.cfg, self.model, self.state = cfg, model, RunState()
         self.device = torch.device("cpu")
         self.optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+        self.ema: AveragedModel | None = None
         self.last, self.best = os.path.join(out_dir, LAST_NAME), os.path.join(out_dir, BEST_NAME)
 
+    def start_average(self) -> None:
+        """Start the moving average at the model's present weights (a fine-tune's: stock)."""
+        if self.cfg.ema_decay is not None:
+            self.ema = AveragedModel(self.model, multi_avg_fn=get_ema_multi_avg_fn(self.cfg.ema_decay),
+                                     use_buffers=True)
+            self.ema.n_averaged.fill_(1)  # the start counts as averaged: the first update blends into it
+
+    @property
+    def kept(self) -> Model:
+        """The weights validated and kept: the moving average, else the model."""
+        return self.model if self.ema is None else self.ema.module
+
     def save_last(self, summary: dict) -> None:
-        save_checkpoint(self.last, self.model, self.cfg, self.state.step, summary,
-                        training_payload(self.state, self.optimizer))
+        payload = training_payload(self.state, self.optimizer)
+        if self.ema is not None:
+            payload["ema"] = {"state_dict": self.ema.module.state_dict(), "n_averaged": int(self.ema.n_averaged)}
+        save_checkpoint(self.last, self.model, self.cfg, self.state.step, summary, payload)
 
     def validate(self, denoiser: Denoiser, items: list) -> bool:
         """Validate, keep ``best.pt``; True when early stopping says stop."""
@@ -101,7 +120,7 @@ class _Run:
         s.validations.append(entry)
         if s.best is None or entry["relmse"] < s.best["relmse"]:
             s.best, s.stale = entry, 0
-            save_checkpoint(self.best, self.model, self.cfg, s.step, {"validation": entry})
+            save_checkpoint(self.best, self.kept, self.cfg, s.step, {"validation": entry})
         else:
             s.stale += 1
         patience = self.cfg.early_stopping_patience
@@ -126,6 +145,10 @@ def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, Pa
     if ckpt:
         model.load_state_dict(ckpt["state_dict"])
         run.state = restore(ckpt, run.optimizer)
+        run.start_average()
+        if run.ema is not None:
+            run.ema.module.load_state_dict(ckpt["training"]["ema"]["state_dict"])
+            run.ema.n_averaged.fill_(ckpt["training"]["ema"]["n_averaged"])
         log.info("resuming %s at step %d", out_dir, run.state.step)
     else:
         if start.state_dict is not None:
@@ -133,6 +156,7 @@ def _open(patch_store: str, cfg: TrainingConfig, out_dir: str) -> tuple[_Run, Pa
         elif isinstance(model, DenoisingNet):  # OIDN's network has no normalisers
             fit_normalizers(model, chunks, cfg.normalization, device)
         run.state = RunState(data=data)
+        run.start_average()
     return run, chunks, start, data
 
 
@@ -147,6 +171,8 @@ def _step(run: _Run, arrays: dict, names: tuple[str, ...], loss_name: str, lr: f
     run.optimizer.zero_grad(set_to_none=True)
     loss.backward()
     run.optimizer.step()
+    if run.ema is not None:
+        run.ema.update_parameters(run.model)
     return loss.item()
 
 
@@ -158,7 +184,7 @@ def _finish(run: _Run, out_dir: str, items: list, summary: dict) -> str:
         run.model.load_state_dict(best["state_dict"])
         save_checkpoint(result, run.model, run.cfg, best["steps"], {**summary, **best["extra"]})
     else:
-        save_checkpoint(result, run.model, run.cfg, run.state.step, summary)
+        save_checkpoint(result, run.kept, run.cfg, run.state.step, summary)
     write_curves(out_dir, run.state.losses, run.state.validations, summary)
     return result
 
@@ -174,7 +200,7 @@ def train(patch_store: str, cfg: TrainingConfig, out_dir: str, progress: Progres
     if state.stopped and os.path.exists(os.path.join(out_dir, CHECKPOINT_NAME)):
         return os.path.join(out_dir, CHECKPOINT_NAME)
     device = run.device
-    denoiser = Denoiser(run.model, cfg, 0, device) if items else None
+    denoiser = Denoiser(run.kept, cfg, 0, device) if items else None
     batches = batch_loader(chunks, cfg.batch_size, cfg.seed, start=state.step, augment=cfg.augment,
                            workers=cfg.loader_workers)
     autocast = torch.autocast("cuda", dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.mixed_precision)

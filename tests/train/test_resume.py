@@ -53,6 +53,24 @@ def test_stopped_run_resumes_on_the_same_curve(synthetic_store, resume_cfg, held
     assert train(synthetic_store, resume_cfg, str(tmp_path), validation=held_out[:1]) == resumed  # done: no-op
 
 
+def test_a_resumed_run_keeps_the_moving_average(synthetic_store, resume_cfg, held_out, tmp_path):
+    """With ``ema_decay`` the average is part of last.pt: stopped at step 8 and resumed from step
+    5, the run validates, keeps and writes the same averaged weights as one never stopped."""
+    cfg = resume_cfg.model_copy(update={"ema_decay": 0.8})
+    whole = train(synthetic_store, cfg, str(tmp_path / "whole"), validation=held_out[:1])
+
+    def crash(step: int, _loss: float) -> None:
+        if step == 8:
+            raise _Crash
+
+    with pytest.raises(_Crash):
+        train(synthetic_store, cfg, str(tmp_path / "cut"), validation=held_out[:1], progress=crash)
+    _same_run(whole, train(synthetic_store, cfg, str(tmp_path / "cut"), validation=held_out[:1]))
+    plain = torch.load(os.path.join(os.path.dirname(whole), "model.pt"), weights_only=True)["state_dict"]
+    raw = torch.load(os.path.join(os.path.dirname(whole), "last.pt"), weights_only=True)["state_dict"]
+    assert any(not torch.equal(plain[k], raw[k]) for k in plain)  # model.pt is not the trained weights
+
+
 _KILLED = """
 import os, signal, sys, torch
 torch.set_num_threads(1)

@@ -185,3 +185,21 @@ def test_validation_over_several_scenes_scores_each_scene(synthetic_store, tiny_
     assert best["relmse"] == pytest.approx(np.mean([r.values["relmse"] for r in rows]), rel=1e-6)
     one = train(synthetic_store, cfg, str(tmp_path / "one"), validation=items[:2])
     assert "by_scene" not in json.load(open(tmp_path / "one" / "loss.json"))["validations"][0] and one
+
+
+def test_ema_keeps_the_moving_average_starting_at_the_start(synthetic_store, trained, tmp_path):
+    """With ``ema_decay`` d, one step from ``trained``'s weights w0 to w1 keeps d w0 + (1 - d) w1
+    (the start counts as averaged); last.pt holds the trained weights and the average."""
+    from pipeline.train.checkpoint import read_checkpoint
+    from schemas.run import TrainingConfig
+
+    cfg = TrainingConfig(init_from=trained, steps=1, learning_rate=1e-2, batch_size=8, device="cpu", ema_decay=0.75)
+    result = train(synthetic_store, cfg, str(tmp_path / "ema"))
+    w0 = read_checkpoint(trained)["state_dict"]
+    last, kept = read_checkpoint(str(tmp_path / "ema" / "last.pt")), read_checkpoint(result)["state_dict"]
+    w1 = last["state_dict"]
+    moved = [k for k in w0 if w0[k].is_floating_point() and not torch.equal(w0[k], w1[k])]
+    assert moved
+    for k in moved:
+        torch.testing.assert_close(kept[k], 0.75 * w0[k] + 0.25 * w1[k])
+    assert all(torch.equal(last["training"]["ema"]["state_dict"][k], kept[k]) for k in kept)
