@@ -7,8 +7,9 @@ extends: library.yaml
 training:
   init_from: oidn:rt_hdr_alb_nrm   # per shipped network: mcdp models retrain --oidn NETWORK
   loss: l1_msssim                  # OIDN's own loss, on its transferred image
-  learning_rate: 3.0e-5            # Adam, cosine to 0: a fine-tuning rate (docs/oidn-training.md)
-  steps: 1000
+  learning_rate: 1.0e-4            # Adam, cosine to 0, keeping the weights' moving average (OIDN_DEFAULTS;
+  ema_decay: 0.99                  # docs/oidn-training.md)
+  steps: 400
   batch_size: 8
   validate_every: 100              # step 0 is stock OIDN: best.pt is never worse on validation
   checkpoint_every: 100

@@ -21,7 +21,8 @@ patches:
   per_item: 24
   seed: 0
 training:                 # fine-tune OIDN's own colour + albedo + normal network (its shipped weights) on this
-  init_from: oidn:rt_hdr_alb_nrm   # scene: Adam at 5e-5 and OIDN's loss (L1 + MS-SSIM) by default; step 0 is
+  init_from: oidn:rt_hdr_alb_nrm   # scene: Adam at 1e-4, OIDN's loss (L1 + MS-SSIM) and the weights' moving
+                                   # average (ema_decay 0.99) by default; step 0 is
   steps: 400                       # validated, so the model is never worse on validation than stock OIDN
   batch_size: 8
   validate_every: 100

@@ -6,8 +6,9 @@ The network is the start's: its architecture fields (``schemas.run.ARCHITECTURE_
 OIDN's network ``oidn_network``) are taken from it, and any such field the run config sets
 explicitly must agree (a CheckpointError, a ValueError, names each one that does not). Steps,
 learning rate, loss and the rest are the run's own; for OIDN's network the fields the config
-leaves unset take ``OIDN_DEFAULTS`` (a fine-tuning rate, OIDN's loss). The normalisers are not
-refitted: the features keep the statistics the weights were trained with.
+leaves unset take ``OIDN_DEFAULTS`` (a fine-tuning rate, OIDN's loss, a moving average of the
+weights). The normalisers are not refitted: the features keep the statistics the weights were
+trained with.
 """
 from __future__ import annotations
 
@@ -23,8 +24,10 @@ from schemas.oidn import OIDN_NETWORKS, oidn_network_of
 from schemas.run import ARCHITECTURE_FIELDS, TrainingConfig
 
 #: Training fields of an OIDN fine-tune that the config leaves unset: Adam at a fine-tuning rate,
-#: OIDN's own loss (``pipeline.train.loss.l1_msssim``).
-OIDN_DEFAULTS = {"learning_rate": 5e-5, "loss": "l1_msssim"}
+#: OIDN's own loss (``pipeline.train.loss.l1_msssim``) and the moving average of the weights kept
+#: (docs/oidn-training.md: on the quickstart, 1e-4 with the average reached 0.90x stock on
+#: validation, smoothly; 5e-5 without it 0.93x at one checkpoint, up to 1.05x at the next).
+OIDN_DEFAULTS = {"learning_rate": 1e-4, "loss": "l1_msssim", "ema_decay": 0.99}
 
 
 @dataclass(frozen=True)

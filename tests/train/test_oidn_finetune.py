@@ -83,6 +83,7 @@ def test_the_checkpoint_carries_its_origin_and_denoises_through_mcdp_denoise(fin
     ckpt = read_checkpoint(model)
     cfg = TrainingConfig.model_validate(ckpt["config"])
     assert cfg.oidn_network == NETWORK and cfg.loss == "l1_msssim" and cfg.learning_rate == 1e-4
+    assert cfg.ema_decay == 0.99  # OIDN_DEFAULTS: the config leaves it unset
     oidn = ckpt["extra"]["oidn"]
     assert oidn["network"] == NETWORK and oidn["inputs"] == "albedo_normal" and "Apache License" in oidn["notice"]
     assert ckpt["extra"]["data_source"]["render_fingerprint"] == store.attrs["fingerprint"]
