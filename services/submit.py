@@ -87,7 +87,8 @@ def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, 
     """JSON parameters for a run of ``deployment``: ``config`` with every
     ``config.SECTION.FIELD=VALUE`` applied (VALUE read as JSON when it parses), cut to the
     sections the flow takes, and the flow's other parameters; SpecError naming the bad field or
-    parameter, like `mcdp validate`. Only fields the user set travel
+    parameter, like `mcdp validate` (an evaluating flow's method patterns included: one that
+    matches no method fails here, not after the dataset is rendered). Only fields the user set travel
     (``services.served.served_config``): the flow fills the rest with its defaults, so a default
     never reaches it as a set value (a fine-tuned network takes its architecture from its
     checkpoint unless the user set one)."""
@@ -104,6 +105,12 @@ def parameters(config: RunConfig, pairs: list[str], deployment: DeploymentSpec, 
         raise SpecError(f"--param {', '.join(unknown)}: {deployment.name} takes {takes}")
     hints = typing.get_type_hints(flow.fn)
     checked = parse(doc, source, RunConfig)
+    if "config" in known and "evaluation" in hints["config"].model_fields:  # its methods, before any work
+        from services.run_checks import method_errors
+
+        problems = method_errors(checked)
+        if problems:
+            raise SpecError("; ".join(problems))
     params = {"config": served_config(checked, hints["config"])} if "config" in known else {}
     params.update({name: _typed(name, hints[name], raw) for name, raw in given.items()})
     return params

@@ -45,7 +45,7 @@ def plot_curves(path: str, losses: list[float], validations: list[dict]) -> None
                    label="validation relMSE")
         other.set_ylabel("validation relMSE")
         other.set_yscale("log")
-        other.legend(loc="upper center")
+        other.legend(loc="lower left")
     ax.legend(loc="upper right")
     if per_scene:
         _plot_scenes(axes[0, 1], per_scene)

@@ -49,6 +49,16 @@ def test_config_fields_and_flow_parameters_are_typed_and_checked():
         parameters(cfg, ["bogus=1"], lookup("train"), str(QUICKSTART))
 
 
+def test_method_patterns_matching_nothing_are_refused_before_the_run_is_created():
+    cfg = load(QUICKSTART)
+    bad = ['config.evaluation.methods=["oidn-*", "nfr"]']
+    for name in ("evaluate", "nightly-evaluation", "full-pipeline"):
+        with pytest.raises(SpecError, match="evaluation.methods.*nfr"):
+            parameters(cfg, bad, lookup(name), str(QUICKSTART))
+    assert parameters(cfg, bad, lookup("generate-dataset"), str(QUICKSTART))  # a flow that never evaluates
+    assert parameters(cfg, ['config.evaluation.methods=["oidn-*", "nfor"]'], lookup("evaluate"), str(QUICKSTART))
+
+
 def test_denoise_store_gets_its_own_parameters_and_the_run_they_default_to():
     params = parameters(load(QUICKSTART), ["model_path=m.pt", "store_path=s.zarr", "spps=[2, 4]"],
                         lookup("denoise-store"), str(QUICKSTART))
