@@ -77,11 +77,15 @@ def shipped_models() -> list[tuple[str, Path, str]]:
 
 
 def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str, workers: int | None,
-                 render: bool = True) -> dict:
+                 render: bool = True, force: bool = False) -> dict:
     """Train ``cfg`` (a RunConfig) with ``update`` applied to its training section on its
     dataset's training items (rendered first where missing, unless not ``render``: then on the
     store as it is, validating on the validation items it holds) and write the model to
-    ``target`` with its card (``retrain``: ``mcdp models retrain OPTION``); returns {model, card}."""
+    ``target`` with its card (``retrain``: ``mcdp models retrain OPTION``); returns {model, card}.
+    A fine-tune of OIDN's network is written only when the checkpoint kept is better than stock
+    OIDN (its step 0) on validation in every scene, unless ``force``: else nothing is written and
+    {model: None, shipped: False, run, not_better} says where it lost (``mcdp denoise`` runs a
+    shipped model by default, so a fine-tune worse than stock anywhere must not become one)."""
     from pipeline.dataset.plan import training_fingerprint
     from pipeline.paths import RunPaths
     from pipeline.train.shipped import write_card
@@ -106,9 +110,21 @@ def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str
         store = DatasetStore(data["store"])
         held = [store.read_item(i) for i in store.complete_items("validation")]
         model = Path(SERIAL.train(data["patches"], run.training, RunPaths.of(run).model_dir, "train", held or None))
+    network = oidn_network_of(run.training.init_from)
+    if network and not force:
+        from pipeline.train.checkpoint import read_checkpoint
+        from pipeline.train.validate import losses_to_start
+
+        validations = json.loads((model.parent / "loss.json").read_text())["validations"]
+        best = read_checkpoint(str(model))["extra"].get("validation") or validations[-1]
+        lost = losses_to_start(validations, best) if validations else ["the run had no validation items"]
+        if lost:
+            for line in lost:
+                say("not better:", "yellow", line)
+            say("not shipped:", "yellow", f"{target} not written (the fine-tune is in {model}; --force writes it)")
+            return {"model": None, "shipped": False, "run": str(model), "not_better": lost}
     target.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, target)
-    network = oidn_network_of(run.training.init_from)
     inputs = OIDN_NETWORKS[network].inputs if network else run.training.feature_set
     card = build_card(target, config_path, training_fingerprint(cfg.dataset), inputs, data["store"], data["patches"],
                       option)
@@ -207,12 +223,16 @@ def register(app: typer.Typer) -> None:
                                     "items first (--no-render: train on the store as it is, validating on the "
                                     "validation items it holds; its training items must be complete)"),
         workers: int | None = typer.Option(None, "--workers", min=1, help="local render processes"),
+        force: bool = typer.Option(False, "--force", help="write an OIDN fine-tune even where it is not better "
+                                   "than stock OIDN on every validation scene"),
     ) -> None:
         """Render the library dataset's training and validation items (resumes), extract its
         patches, then train each model asked for (without options: every shipped one) and write
         it to models/ with its card: a KPCN model per --feature-set (configs/library.yaml's
         training section; about an hour each on 2 CPU cores) and a fine-tune of OIDN's network
-        per --oidn (configs/library-oidn.yaml's; minutes). Minutes in all on a GPU."""
+        per --oidn (configs/library-oidn.yaml's; minutes), written only where it beats stock OIDN
+        on validation in every scene (else it is left in its run directory; --force writes it).
+        Minutes in all on a GPU."""
         from pipeline.train.shipped import SHIPPED, SHIPPED_OIDN
 
         if feature_set is None and oidn is None:
@@ -230,7 +250,7 @@ def register(app: typer.Typer) -> None:
             if steps is not None:
                 update, option = {**update, "steps": steps}, f"{option} --steps {steps}"
             written[key] = _retrain_one(load_run_config(path, "mcdp models retrain"), path, update, out / file,
-                                        option, workers, render)
+                                        option, workers, render, force)
         print(json.dumps(written))
 
     group.command("export")(export_command)

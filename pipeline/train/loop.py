@@ -2,9 +2,10 @@
 until ``total_steps`` or ``time_budget_s`` (or early stopping), resumable.
 
 Writes into OUT_DIR: ``last.pt`` (resumable checkpoint, every ``checkpoint_every`` steps and at
-the end), ``best.pt`` (the best validation relMSE so far; only with validation items, checked
-every ``validate_every`` steps, at the end and, fine-tuning, at step 0: a fine-tuned model is never
-worse on validation than the model it started from), ``model.pt`` (the run's result, written at the
+the end), ``best.pt`` (the best validation so far by ``validate.selection_score``, relMSE with
+every scene counted alike; only with validation items, checked every ``validate_every`` steps,
+at the end and, fine-tuning, at step 0: a fine-tuned model never scores worse on validation than
+the model it started from), ``model.pt`` (the run's result, written at the
 end: the best validated model, else the last) and the loss curves (``curves``). With
 ``ema_decay`` the weights validated, kept and written to ``best.pt`` / ``model.pt`` are the moving
 average of the trained ones (``last.pt`` holds both). When OUT_DIR
@@ -34,7 +35,7 @@ from pipeline.train.model import DenoisingNet
 from pipeline.train.preprocess import sanitize, to_tensors
 from pipeline.train.schedule import phase_at
 from pipeline.train.state import RunState, restore, training_payload
-from pipeline.train.validate import Validation, validate, validation_items
+from pipeline.train.validate import Validation, selection_score, validate, validation_items
 from pipeline.train.warm_start import WarmStart, warm_start
 from schemas.run import TrainingConfig
 
@@ -118,7 +119,7 @@ class _Run:
         entry = {"step": s.step, **validate(denoiser, items)}
         self.model.train()
         s.validations.append(entry)
-        if s.best is None or entry["relmse"] < s.best["relmse"]:
+        if s.best is None or selection_score(entry) < selection_score(s.best):
             s.best, s.stale = entry, 0
             save_checkpoint(self.best, self.kept, self.cfg, s.step, {"validation": entry})
         else:

@@ -4,6 +4,7 @@ build on its outputs: artifacts, nightly evaluation, scheduled training, store d
 import asyncio
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,7 +179,7 @@ def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_pat
         update={"init_from": "oidn:rt_hdr_alb_nrm", "steps": 4, "batch_size": 4, "validate_every": 2})}
     ).model_dump_json())
     res = CliRunner().invoke(app, ["models", "retrain", "--oidn-config", str(spec), "--out", str(tmp_path / "models"),
-                                   "--oidn", "rt_hdr", "--steps", "3", "--no-render"])
+                                   "--oidn", "rt_hdr", "--steps", "3", "--no-render", "--force"])
     assert res.exit_code == 0, res.output
     model = tmp_path / "models" / "library-rt-hdr.pt"  # the config's init_from is replaced per network
     assert json.loads(res.stdout.strip().splitlines()[-1])["rt_hdr"]["model"] == str(model)
@@ -191,3 +192,22 @@ def test_models_retrain_fine_tunes_an_oidn_network_on_the_same_data(e2e, tmp_pat
     assert card["validation"]["relmse"] > 0 and card["validation_items"] == [3]  # the tiny store's one
     res = CliRunner().invoke(app, ["models", "retrain", "--oidn", "rt_hdr_huge"])
     assert res.exit_code == 2 and "--oidn" in res.output and "rt_hdr_alb_nrm_small" in res.output
+
+
+def test_a_fine_tune_not_better_than_stock_is_not_shipped(e2e, tmp_path):
+    """Three steps at a rate that wrecks the weights: no checkpoint beats stock OIDN on
+    validation, so nothing is written to models/ (the run keeps it; --force would write it)."""
+    from services.cli import app
+
+    cfg, _ = e2e
+    spec = tmp_path / "library-oidn.json"
+    spec.write_text(cfg.model_copy(update={"training": cfg.training.model_copy(
+        update={"init_from": "oidn:rt_hdr", "steps": 3, "batch_size": 4, "validate_every": 1,
+                "learning_rate": 0.05, "ema_decay": None})}).model_dump_json())
+    res = CliRunner().invoke(app, ["models", "retrain", "--oidn-config", str(spec), "--out", str(tmp_path / "models"),
+                                   "--oidn", "rt_hdr", "--no-render"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout.strip().splitlines()[-1])["rt_hdr"]
+    assert out["shipped"] is False and out["model"] is None and not (tmp_path / "models").exists()
+    assert out["not_better"] == ["no checkpoint scored better than step 0 (the start) on validation"]
+    assert Path(out["run"]).is_file() and "not shipped" in res.output

@@ -203,3 +203,21 @@ def test_ema_keeps_the_moving_average_starting_at_the_start(synthetic_store, tra
     for k in moved:
         torch.testing.assert_close(kept[k], 0.75 * w0[k] + 0.25 * w1[k])
     assert all(torch.equal(last["training"]["ema"]["state_dict"][k], kept[k]) for k in kept)
+
+
+def test_checkpoints_rank_every_scene_alike_and_losses_to_the_start_are_named():
+    from pipeline.train.validate import losses_to_start, selection_score
+
+    start = {"step": 0, "relmse": 0.0106, "by_scene": {"kitchen": 0.02, "living_room": 0.0012}}
+    pooled_better = {"step": 100, "relmse": 0.0093, "by_scene": {"kitchen": 0.0172, "living_room": 0.0014}}
+    balanced = {"step": 200, "relmse": 0.0105, "by_scene": {"kitchen": 0.0198, "living_room": 0.0011}}
+    assert pooled_better["relmse"] < start["relmse"] and selection_score(pooled_better) > selection_score(start)
+    assert selection_score(balanced) < selection_score(start)
+    assert selection_score({"step": 3, "relmse": 0.5}) == 0.5  # one scene: the relMSE itself
+    assert losses_to_start([start, pooled_better], pooled_better) == [
+        "scene living_room: relMSE 0.0014 is 1.167x the start's 0.0012 (step 100)"]
+    assert losses_to_start([start, balanced], balanced) == []
+    assert losses_to_start([start, balanced], start) == [
+        "no checkpoint scored better than step 0 (the start) on validation"]
+    one = [{"step": 0, "relmse": 1.0}, {"step": 5, "relmse": 1.2}]
+    assert losses_to_start(one, one[1]) == ["validation: relMSE 1.2 is 1.200x the start's 1 (step 5)"]
