@@ -112,12 +112,10 @@ def _retrain_one(cfg, config_path: Path, update: dict, target: Path, option: str
         model = Path(SERIAL.train(data["patches"], run.training, RunPaths.of(run).model_dir, "train", held or None))
     network = oidn_network_of(run.training.init_from)
     if network and not force:
-        from pipeline.train.checkpoint import read_checkpoint
         from pipeline.train.validate import losses_to_start
 
-        validations = json.loads((model.parent / "loss.json").read_text())["validations"]
-        best = read_checkpoint(str(model))["extra"].get("validation") or validations[-1]
-        lost = losses_to_start(validations, best) if validations else ["the run had no validation items"]
+        log = json.loads((model.parent / "loss.json").read_text())  # its validations and the one kept
+        lost = losses_to_start(log["validations"], log["best"]) if log["best"] else ["the run had no validation items"]
         if lost:
             for line in lost:
                 say("not better:", "yellow", line)

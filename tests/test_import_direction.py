@@ -11,10 +11,11 @@ from tests.conftest import REPO
 #: The stages in flow order; a package may import its own rank and lower ranks only.
 #: The store (the data contract, its item layout included) comes before the stages that write it;
 #: scoring before training (validation scores as the evaluation does) and the report before the
-#: evaluation (the report reads only its schema and the image strips); OIDN's network family before
-#: training, which fine-tunes it, and the evaluation, which runs OIDN.
-ORDER = ["core", "paths", "store", "perturb", "scenes", "render", "nfor", "references", "dataset", "patches", "score",
-         "report", "oidn", "train", "evaluate", "export", "catalog", "flows"]
+#: evaluation (the report reads only its schema and the image strips); OIDN's bindings and network
+#: family (which import only ``core``) before every stage: patch extraction records OIDN's
+#: autoexposure of each patch's image, training fine-tunes OIDN's networks, the evaluation runs them.
+ORDER = ["core", "paths", "oidn", "store", "perturb", "scenes", "render", "nfor", "references", "dataset", "patches",
+         "score", "report", "train", "evaluate", "export", "catalog", "flows"]
 RANK = {name: rank for rank, name in enumerate(ORDER)}
 
 
